@@ -21,6 +21,15 @@ set_tests_properties("e2e: ds402-drive-emulator boots, answers SDO and homes ove
   LABELS e2e
   TIMEOUT 180)
 
+# An independent CiA 402 master (a POSIX sh script that knows only the
+# standards, see independent_master.sh) homes all five drives together.
+add_test(NAME "e2e: an independent CiA 402 master homes all five drives over ipc:"
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/independent_master_ipc.sh
+    $<TARGET_FILE:ds402-drive-emulator> $<TARGET_FILE:ds402-can> ${PROJECT_SOURCE_DIR}/examples/robot.toml)
+set_tests_properties("e2e: an independent CiA 402 master homes all five drives over ipc:" PROPERTIES
+  LABELS e2e
+  TIMEOUT 180)
+
 # ds402-drive-emulator + ds402-master: home-all (F8), positions, status, accuracy,
 # sdo, GetAbsolutePosition through the C client; exit codes 2, 3, 4.
 add_test(NAME "e2e: ds402-master home-all against ds402-drive-emulator over ipc:"
