@@ -1,6 +1,7 @@
 #include "canopen/od_communication.hpp"
 
 #include <algorithm>
+#include <array>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -8,6 +9,9 @@
 namespace canopen::od {
 
 namespace {
+
+/// 0x1010:n / 0x1011:n of a device that saves (restores) on command: bit 0 (CiA 301 §7.5.2.13).
+constexpr std::uint32_t kStoresOnCommand = 0x0000'0001;
 
 std::uint32_t u32(std::span<const std::uint8_t> b) { return static_cast<std::uint32_t>(load_le(b.data(), 4)); }
 
@@ -164,16 +168,18 @@ void add_communication_objects(ObjectDictionary& dict, const CommunicationConfig
   dict.add_var(k1009_manufacturer_hardware_version, string_spec("Manufacturer hardware version", c.hardware_version));
   dict.add_var(k100A_manufacturer_software_version, string_spec("Manufacturer software version", c.software_version));
 
-  // 0x1010 / 0x1011 (CiA 301 §7.5.2.13, .14): reads tell whether the device
-  // saves on command (1); writing the signature does it.
-  const auto add_signature_array = [&dict](std::uint16_t index, const char* name, std::uint32_t signature,
+  // 0x1010 / 0x1011 (CiA 301 §7.5.2.13, .14): sub 1 all, 2 communication,
+  // 3 application, 4 manufacturer defined parameters. A read gives bit 0 =
+  // "saves / restores on command" (1), bit 1 "autonomously" (0); writing the
+  // signature does it.
+  const auto add_signature_array = [&dict](std::uint16_t index, const std::array<const char*, 5>& names,
+                                           std::uint32_t signature,
                                            const std::function<SdoAbort(std::uint8_t)>& action) {
-    const std::uint32_t supported = action ? 1u : 0u;
-    dict.add_array(index, name,
-                   {u32_spec("All parameters", Access::ReadWrite, supported),
-                    u32_spec("Communication parameters", Access::ReadWrite, supported),
-                    u32_spec("Application parameters", Access::ReadWrite, supported)});
-    for (std::uint8_t s = 1; s <= 3; ++s) {
+    const std::uint32_t on_command = action ? kStoresOnCommand : 0u;
+    std::vector<EntrySpec> subs;
+    for (std::size_t s = 1; s < names.size(); ++s) subs.push_back(u32_spec(names[s], Access::ReadWrite, on_command));
+    dict.add_array(index, names[0], std::move(subs));
+    for (std::uint8_t s = 1; s < names.size(); ++s) {
       dict.add_write_hook(index, s, [signature, action](WriteRequest& req) {
         req.store = false;
         if (u32(req.value) != signature || !action) return SdoAbort::CannotBeStored;
@@ -181,9 +187,15 @@ void add_communication_objects(ObjectDictionary& dict, const CommunicationConfig
       });
     }
   };
-  add_signature_array(k1010_store_parameters, "Store parameters", kSignatureSave, c.store_parameters);
-  add_signature_array(k1011_restore_default_parameters, "Restore default parameters", kSignatureLoad,
-                      c.restore_defaults);
+  add_signature_array(k1010_store_parameters,
+                      {"Store parameters", "Save all parameters", "Save communication parameters",
+                       "Save application parameters", "Save manufacturer defined parameters"},
+                      kSignatureSave, c.store_parameters);
+  add_signature_array(k1011_restore_default_parameters,
+                      {"Restore default parameters", "Restore all default parameters",
+                       "Restore communication default parameters", "Restore application default parameters",
+                       "Restore manufacturer defined default parameters"},
+                      kSignatureLoad, c.restore_defaults);
 
   // 0x1014 (CiA 301 §7.5.2.18): the CAN-ID may not change while EMCY is valid.
   dict.add_var(k1014_cob_id_emcy, {.name = "COB-ID EMCY", .type = DataType::Unsigned32,

@@ -17,7 +17,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <span>
 #include <tuple>
+#include <utility>
+#include <vector>
 
 namespace canopen {
 
@@ -80,11 +83,19 @@ std::uint32_t crc32_ieee(std::span<const std::uint8_t> bytes) noexcept {
   return c ^ 0xFFFF'FFFFu;
 }
 
+std::string parameter_file_name(std::uint8_t node_id) {
+  return fmt::format("node-{:02}.params", node_id);
+}
+
 ParameterStore::ParameterStore(ObjectDictionary& dict, std::string file_path,
                                std::shared_ptr<spdlog::logger> log)
-    : dict_(dict), path_(std::move(file_path)), log_(std::move(log)) {}
+    : dict_(dict),
+      path_(std::move(file_path)),
+      log_(log ? std::move(log) : std::make_shared<spdlog::logger>("canopen.store")) {}
 
 void ParameterStore::attach(od::CommunicationConfig& config) {
+  if (!has_file())
+    return;
   const auto scope_of = [](std::uint8_t sub) -> std::optional<StoreScope> {
     if (sub >= 1 && sub <= 4)
       return static_cast<StoreScope>(sub);
@@ -123,6 +134,8 @@ std::vector<std::uint8_t> ParameterStore::serialize(const std::vector<Record>& r
 ParameterStore::ReadStatus ParameterStore::read_file(std::vector<Record>& records,
                                                      std::string& problem) const {
   records.clear();
+  if (!has_file())
+    return ReadStatus::NoFile;
   std::error_code ec;
   if (!std::filesystem::exists(path_, ec) && !ec)
     return ReadStatus::NoFile;
@@ -285,7 +298,27 @@ SdoAbort ParameterStore::remove_file() {
   return SdoAbort::None;
 }
 
+void ParameterStore::take_defaults() {
+  defaults_.clear();
+  dict_.for_each_entry([&](const Entry& e) {
+    if (!e.storable())
+      return;
+    const auto value = e.bytes();
+    const auto spec = e.default_bytes();
+    if (std::equal(value.begin(), value.end(), spec.begin(), spec.end()))
+      return;
+    defaults_.push_back({dict_.find(e.index(), e.sub_index()), {value.begin(), value.end()}});
+  });
+}
+
+void ParameterStore::file_is_good() {
+  if (node_ != nullptr && node_->emcy().is_active(kEmcyCorruptParameterFile))
+    (void)node_->clear_error(kEmcyCorruptParameterFile);
+}
+
 SdoAbort ParameterStore::store(StoreScope scope) {
+  if (!has_file())
+    return SdoAbort::CannotBeStored;
   std::vector<Record> records;
   if (scope != StoreScope::All) {
     std::string problem;
@@ -308,11 +341,14 @@ SdoAbort ParameterStore::store(StoreScope scope) {
   if (result == SdoAbort::None) {
     log_->info("parameter file {}: stored {} entries (scope {})", path_, records.size(),
                static_cast<int>(scope));
+    file_is_good();
   }
   return result;
 }
 
 SdoAbort ParameterStore::restore_defaults(StoreScope scope) {
+  if (!has_file())
+    return SdoAbort::CannotBeStored;
   std::vector<Record> records;
   std::string problem;
   const ReadStatus status =
@@ -320,8 +356,10 @@ SdoAbort ParameterStore::restore_defaults(StoreScope scope) {
   if (scope == StoreScope::All || status == ReadStatus::Corrupt) {
     // A corrupt file gives defaults anyway; removing it stops the warning at every start.
     const SdoAbort a = remove_file();
-    if (a == SdoAbort::None)
+    if (a == SdoAbort::None) {
       log_->info("parameter file {}: removed; defaults apply from the next reset", path_);
+      file_is_good();
+    }
     return a;
   }
   if (status == ReadStatus::NoFile)
@@ -336,24 +374,50 @@ SdoAbort ParameterStore::restore_defaults(StoreScope scope) {
 }
 
 LoadResult ParameterStore::load(StoreScope scope) {
+  // What the storable entries of `scope` become: the defaults, then the file.
+  std::vector<std::pair<Entry*, std::span<const std::uint8_t>>> image;
   dict_.for_each_entry([&](const Entry& e) {
-    if (!e.storable() || !in_scope(scope, e.index()))
-      return;
-    Entry& entry = dict_.at(e.index(), e.sub_index());
-    (void)dict_.write(entry, entry.default_bytes(), Via::Local, RunHooks::No);
+    if (e.storable() && in_scope(scope, e.index()))
+      image.emplace_back(dict_.find(e.index(), e.sub_index()), e.default_bytes());
   });
+  const auto slot = [&](const Entry* entry) {
+    return std::find_if(image.begin(), image.end(),
+                        [&](const auto& s) { return s.first == entry; });
+  };
+  for (const Default& d : defaults_) {
+    if (const auto s = slot(d.entry); s != image.end())
+      s->second = d.value;
+  }
+  // Every sub-index 0 after the entries it counts (CiA 301 §7.5.2.36): a
+  // mapping never names more entries than are written yet.
+  const auto apply = [&] {
+    for (const bool count : {false, true}) {
+      for (const auto& [entry, value] : image) {
+        if ((entry->sub_index() == 0) == count)
+          (void)dict_.write(*entry, value, Via::Local, RunHooks::No);
+      }
+    }
+  };
+
   std::vector<Record> records;
   std::string problem;
   switch (read_file(records, problem)) {
     case ReadStatus::NoFile:
-      log_->info("parameter file {} does not exist: defaults", path_);
+      apply();
+      if (has_file())
+        log_->info("parameter file {} does not exist: defaults", path_);
+      file_is_good();
       return {LoadStatus::NoFile};
     case ReadStatus::Corrupt:
+      apply();
       log_->error(
           "parameter file {} {}: nothing of it is applied, the defaults are used. Write \"save\" "
           "to 0x1010 "
           "to store the current values again, or delete the file",
           path_, problem);
+      if (node_ != nullptr) {
+        (void)node_->raise_error({.code = kEmcyCorruptParameterFile});  // register: generic
+      }
       return {LoadStatus::Corrupt};
     case ReadStatus::Ok:
       break;
@@ -385,11 +449,15 @@ LoadResult ParameterStore::load(StoreScope scope) {
                        meaning(a)));
       continue;
     }
-    (void)dict_.write(*entry, r.value, Via::Local, RunHooks::No);
-    ++result.applied;
+    if (const auto s = slot(entry); s != image.end()) {
+      s->second = r.value;
+      ++result.applied;
+    }
   }
+  apply();
   log_->info("parameter file {}: {} entries restored, {} skipped", path_, result.applied,
              result.skipped);
+  file_is_good();
   return result;
 }
 

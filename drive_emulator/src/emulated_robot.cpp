@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -11,6 +12,7 @@
 #include <spdlog/logger.h>
 
 #include "canopen/od_communication.hpp"
+#include "canopen/parameter_store.hpp"
 
 namespace emulator {
 
@@ -35,6 +37,11 @@ AxisConfig prepared_axis(const DriveSetup& setup, const EmulatedDriveOptions& op
   c.seed = drive_seed(options.seed, setup.settings.node);
   c.record_truth_edges = c.record_truth_edges || options.record_truth_edges;
   return c;
+}
+
+std::string parameter_file(const EmulatedDriveOptions& options, std::uint8_t node) {
+  if (options.store_directory.empty()) return {};
+  return (std::filesystem::path(options.store_directory) / canopen::parameter_file_name(node)).string();
 }
 
 std::string describe_switch(const SwitchConfig& s) {
@@ -154,15 +161,19 @@ EmulatedDrive::EmulatedDrive(DriveSetup setup, canopen::Executor& executor, std:
   const std::uint8_t node = setup_.settings.node;
   setup_.device.node_id = node;
 
-  canopen::od::add_communication_objects(od_, communication_config(setup_.device));
+  store_ = std::make_unique<canopen::ParameterStore>(od_, parameter_file(options_, node), logger_);
+  canopen::od::CommunicationConfig communication = communication_config(setup_.device);
+  store_->attach(communication);
+  canopen::od::add_communication_objects(od_, communication);
   node_ = std::make_unique<canopen::LocalNode>(od_, node, logger_);
   // After the node: the device needs its EMCY producer; the node's PDO
   // engines follow the mapping the device writes.
   device_ = std::make_unique<Cia402Device>(
       od_, axis_, setup_.device, &node_->emcy(), [this] { return time_.physics_of(executor_.now()); }, logger_);
-  take_stored_parameters();
+  store_->take_defaults();  // the device's factory settings: what 0x1011 "load" gives back
+  store_->report_through(*node_);
 
-  node_->on_reset([this](canopen::ResetKind kind) { restore_stored_parameters(kind); });
+  node_->on_reset([this](canopen::ResetKind kind) { complete_reset(kind); });
   node_->on_sync([this](const canopen::SyncEvent& sync) { device_->on_sync(time_.physics_of(sync.time)); });
 
   device_service_ = std::make_unique<DeviceService>(*this);
@@ -188,28 +199,11 @@ void EmulatedDrive::power_on() {
   driver_->poke();
 }
 
-void EmulatedDrive::take_stored_parameters() {
-  od_.for_each_entry([this](const canopen::Entry& e) {
-    const auto value = e.bytes();
-    const auto fallback = e.default_bytes();
-    if (std::equal(value.begin(), value.end(), fallback.begin(), fallback.end())) return;
-    stored_.push_back({od_.find(e.index(), e.sub_index()), std::vector<std::uint8_t>(value.begin(), value.end())});
-  });
-}
-
-void EmulatedDrive::restore_stored_parameters(canopen::ResetKind kind) {
-  const auto restore = [&](bool sub_zero) {
-    for (const StoredValue& s : stored_) {
-      if ((s.entry->sub_index() == 0) != sub_zero) continue;
-      const bool communication = s.entry->index() >= 0x1000 && s.entry->index() <= 0x1FFF;
-      if (kind == canopen::ResetKind::Communication && !communication) continue;
-      (void)od_.write(*s.entry, s.bytes, canopen::Via::Local, canopen::RunHooks::No);
-    }
-  };
-  // The entries first, then each object's sub-index 0 (a mapping's count), as
-  // the mapping procedure of CiA 301 §7.5.2.36 would have it.
-  restore(false);
-  restore(true);
+void EmulatedDrive::complete_reset(canopen::ResetKind kind) {
+  // The node has put the reset's area back to the entry defaults; the store
+  // puts the drive's defaults and its file over them, before the application
+  // restarts on those values (0x6060, ...).
+  (void)store_->load(kind);
   if (kind == canopen::ResetKind::Node) device_->reset_application(time_.physics_of(node_->current_time()));
 }
 
@@ -235,6 +229,10 @@ void EmulatedDrive::log_start_up() const {
                 s.settings.travel_min_deg, s.settings.travel_max_deg, limit(a.negative_limit),
                 limit(a.positive_limit), home, a.initial_position_rad * kDegPerRad, s.settings.homing.method,
                 time_.scale());
+  if (store_->has_file()) {
+    logger_->info("stored parameters: {} (written by \"save\" to 0x1010, dropped by \"load\" to 0x1011)",
+                  store_->file_path());
+  }
   const auto expected = geometry_of_method(s.settings.homing.method);
   if (expected && (!h.present || h.geometry != *expected)) {
     logger_->warn("homing method {} expects a {} home switch, but this axis has {}: homing will end in an error",

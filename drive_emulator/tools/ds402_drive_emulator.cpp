@@ -3,7 +3,8 @@
 // object dictionary, CiA 301 services) per node.
 //
 //   ds402-drive-emulator [--bus URI] [--nodes SET] [--config FILE] [--seed N]
-//                        [--time-scale X] [--write-eds FILE] [--log-level LEVEL]
+//                        [--time-scale X] [--write-eds FILE] [--store-dir DIR]
+//                        [--log-level LEVEL]
 //
 // Bus: --bus, else the configuration's [bus] uri, else vcan0 when that
 // interface is up, else ipc:ds402. On ipc: the emulator serves the hub itself
@@ -12,6 +13,10 @@
 // Configuration: --config, else examples/robot.toml: first the installed copy
 // <prefix>/share/ds402/robot.toml next to the program's <prefix>/bin, then the
 // source tree the program was built from.
+//
+// Stored parameters: with --store-dir each drive keeps what "save" to 0x1010
+// stores in DIR/node-NN.params (created if missing) and loads it at power-on
+// and at every NMT reset; without it the drives do not save.
 //
 // Exit codes: 0 ended by SIGINT/SIGTERM, 1 a file could not be written,
 // 2 bad arguments or configuration, 3 bus error.
@@ -82,6 +87,7 @@ struct Options {
   std::string nodes = "1-5";
   std::string config;
   std::string write_eds;
+  std::string store_dir;
   std::uint64_t seed = 1;
   double time_scale = 1.0;
   std::string log_level = "info";
@@ -202,6 +208,16 @@ int run(const Options& o) {
   // At most one wake-up per millisecond and drive: faster physics runs several
   // control cycles per wake-up instead of more wake-ups.
   drive_options.min_wake_interval = std::chrono::milliseconds(1);
+  if (!o.store_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(o.store_dir, ec);
+    if (ec || !std::filesystem::is_directory(o.store_dir)) {
+      error(fmt::format("--store-dir {}: cannot create the directory ({}); give a writable directory",
+                        o.store_dir, ec ? ec.message() : "a file of that name exists"));
+      return kFileError;
+    }
+    drive_options.store_directory = o.store_dir;
+  }
   std::unique_ptr<emulator::EmulatedRobot> robot;
   try {
     robot = std::make_unique<emulator::EmulatedRobot>(
@@ -272,6 +288,9 @@ int main(int argc, char** argv) {
                  "robot configuration (default: examples/robot.toml, installed in share/ds402 or from the source "
                  "tree)");
   app.add_option("--write-eds", o.write_eds, "write the EDS of node 1 (or the lowest node) to FILE and go on");
+  app.add_option("--store-dir", o.store_dir,
+                 "directory of the stored parameters (0x1010 \"save\"), one file per node: DIR/node-NN.params, "
+                 "loaded at power-on and NMT reset; created if missing (default: the drives do not save)");
   app.add_option("--seed", o.seed, "seed of the switches' repeatability draws (reproducible runs)")
       ->capture_default_str();
   app.add_option("--time-scale", o.time_scale,

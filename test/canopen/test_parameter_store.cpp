@@ -8,21 +8,28 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <random>
 #include <string>
 #include <tuple>
 #include <vector>
 
+#include "canopen/local_node.hpp"
+#include "canopen/nmt_master.hpp"
 #include "canopen/od.hpp"
 #include "canopen/od_communication.hpp"
 #include "canopen/parameter_store.hpp"
+#include "canopen/tpdo.hpp"
 #include "support/test_sink.hpp"
 
 using namespace canopen;
+using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 
 namespace {
@@ -120,6 +127,15 @@ std::pair<LoadStatus, int> load_fresh(const fs::path& path, bool small = false) 
   return {r.status, generation(od)};
 }
 
+/// Saves generation `k` of a fresh node to `path`, as a device that ran before would have.
+void save_generation(const fs::path& path, int k) {
+  ObjectDictionary od;
+  ParameterStore store(od, path.string(), test_support::null_logger());
+  node(od, store);
+  change(od, k);
+  REQUIRE(store.store(StoreScope::All) == SdoAbort::None);
+}
+
 std::vector<std::uint8_t> read_bytes(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
@@ -148,8 +164,8 @@ TEST_CASE("CiA 301 §7.5.2.13: save (0x65766173) to 0x1010:1 stores, load() at p
     auto [log, sink] = test_support::capturing_logger();
     ParameterStore store(od, file.string(), log);
     node(od, store);
-    for (std::uint8_t s = 1; s <= 3; ++s)
-      CHECK(od.get<std::uint32_t>(0x1010, s) == 1);  // saves on command
+    for (std::uint8_t s = 1; s <= 4; ++s)
+      CHECK(od.get<std::uint32_t>(0x1010, s) == 1);  // bit 0: saves on command
     CHECK(store.load().status == LoadStatus::NoFile);
     change(od, 5);
     (void)od.set(0x2002, 0, std::uint32_t{99});
@@ -207,8 +223,13 @@ TEST_CASE("CiA 301 §7.5.2.13: sub-indices 2, 3 and 4 store their area and keep 
   CHECK(sdo_write32(od, 0x1010, 3, od::kSignatureSave) == SdoAbort::None);  // application: 0x6000..
   CHECK(loaded() == std::tuple{std::uint16_t{101}, std::uint16_t{1500}, std::int8_t{2}});
 
-  CHECK(store.store(StoreScope::Manufacturer) == SdoAbort::None);  // 0x2000..0x5FFF
+  CHECK(sdo_write32(od, 0x1010, 4, od::kSignatureSave) ==
+        SdoAbort::None);  // manufacturer: 0x2000..0x5FFF
   CHECK(loaded() == std::tuple{std::uint16_t{101}, std::uint16_t{1002}, std::int8_t{2}});
+  CHECK(sdo_write32(od, 0x1010, 5, od::kSignatureSave) == SdoAbort::SubIndexDoesNotExist);
+
+  CHECK(sdo_write32(od, 0x1011, 4, od::kSignatureLoad) == SdoAbort::None);  // manufacturer defaults
+  CHECK(loaded() == std::tuple{std::uint16_t{101}, std::uint16_t{1500}, std::int8_t{2}});
 
   // load(scope), as at reset communication: only that area goes back to what is stored.
   change(od, 9);
@@ -226,8 +247,8 @@ TEST_CASE(
   ObjectDictionary od;
   ParameterStore store(od, file.string(), test_support::null_logger());
   node(od, store);
-  for (std::uint8_t s = 1; s <= 3; ++s)
-    CHECK(od.get<std::uint32_t>(0x1011, s) == 1);
+  for (std::uint8_t s = 1; s <= 4; ++s)
+    CHECK(od.get<std::uint32_t>(0x1011, s) == 1);  // bit 0: restores on command
   change(od, 4);
   REQUIRE(sdo_write32(od, 0x1010, 1, od::kSignatureSave) == SdoAbort::None);
 
@@ -260,15 +281,8 @@ TEST_CASE(
 TEST_CASE("A corrupt parameter file is reported and ignored - the defaults stay", "[storage]") {
   TempDir dir;
   const fs::path file = dir / "node3.par";
-  std::vector<std::uint8_t> good;
-  {
-    ObjectDictionary od;
-    ParameterStore store(od, file.string(), test_support::null_logger());
-    node(od, store);
-    change(od, 3);
-    REQUIRE(store.store(StoreScope::All) == SdoAbort::None);
-    good = read_bytes(file);
-  }
+  save_generation(file, 3);
+  const std::vector<std::uint8_t> good = read_bytes(file);
   REQUIRE(good.size() > 24);
 
   const auto expect_corrupt = [&](const std::vector<std::uint8_t>& bytes,
@@ -441,26 +455,60 @@ TEST_CASE("A save killed at any step leaves the old or the new file, never a tor
   CHECK(load_fresh(file, true).first == LoadStatus::NoFile);
 }
 
-TEST_CASE("A saving process killed with SIGKILL leaves a file that loads", "[storage]") {
+TEST_CASE("A saving process killed with SIGKILL at random moments leaves the old or the new file",
+          "[storage]") {
+  // A child saves generation after generation and reports each completed save
+  // through a pipe; the parent kills it with SIGKILL at a random moment of a
+  // later save. Whatever the moment, the file holds the last reported
+  // generation (the old file) or the one after it (the save in progress got
+  // as far as the rename): never a mix, never defaults, never unreadable.
   TempDir dir;
   const fs::path file = dir / "node3.par";
-  constexpr int kRounds = 12;
+  const std::uint32_t seed = 301;
+  INFO("seed " << seed);
+  std::mt19937 random(seed);
+  // A 256 KiB entry makes each write take long enough that some kills land
+  // inside one (a writer without the temporary file would leave it torn).
+  const auto big_node = [](ObjectDictionary& od, ParameterStore& store) {
+    node(od, store, true);
+    od.add_var(0x2010, {.name = "Recording", .type = DataType::VisibleString, .storable = true});
+  };
+  const auto big_value = [](int k) {
+    return fmt::format("{:08}", k) + std::string(256 * 1024, static_cast<char>('a' + k % 26));
+  };
+  const auto load_big = [&] {
+    ObjectDictionary od;
+    ParameterStore store(od, file.string(), test_support::null_logger());
+    big_node(od, store);
+    const LoadStatus status = store.load().status;
+    int gen = generation(od);
+    if (gen >= 0 && od.get<std::string>(0x2010, 0) != big_value(gen))
+      gen = -2;  // a mix of generations
+    return std::pair{status, gen};
+  };
+  // A spin of 0..kMaxSpin iterations after the first report moves the kill
+  // across the steps of a save (create, write, fsync, rename, fsync); it is
+  // jitter for the moment of the kill, not a wait for anything.
+  constexpr std::uint32_t kMaxSpin = 3'000'000;
+  constexpr int kRounds = 150;
+  int stored = 0;  // the generation the file holds (0: no file yet)
+  int old_seen = 0, new_seen = 0;
   for (int round = 0; round < kRounds; ++round) {
+    const std::uint32_t spin = std::uniform_int_distribution<std::uint32_t>(0, kMaxSpin)(random);
     int pipe_fd[2];
     REQUIRE(::pipe(pipe_fd) == 0);
     const pid_t child = ::fork();
     REQUIRE(child >= 0);
     if (child == 0) {
-      // The child saves generation after generation and reports each one; it is
-      // killed in the middle of one. Bounded, should the parent never kill it.
+      // Bounded, should the parent never kill it.
       ::close(pipe_fd[0]);
       ObjectDictionary od;
       ParameterStore store(od, file.string(), test_support::null_logger());
-      node(od, store, true);
+      big_node(od, store);
       (void)store.load();
-      const int start = generation(od) < 0 ? 0 : generation(od);
-      for (int k = start + 1; k < start + 20000; ++k) {
+      for (int k = std::max(generation(od), 0) + 1; k < 100'000; ++k) {
         change(od, k);
+        (void)od.set(0x2010, 0, big_value(k));
         if (store.store(StoreScope::All) != SdoAbort::None)
           ::_exit(2);
         if (::write(pipe_fd[1], &k, sizeof k) != sizeof k)
@@ -469,22 +517,174 @@ TEST_CASE("A saving process killed with SIGKILL leaves a file that loads", "[sto
       ::_exit(0);
     }
     ::close(pipe_fd[1]);
-    // Let it complete a varying number of saves, then kill it during the next.
-    int last = -1;
-    for (int i = 0; i <= round % 4; ++i) {
-      int done = 0;
-      REQUIRE(::read(pipe_fd[0], &done, sizeof done) == sizeof done);
-      last = done;
-    }
+    int first = 0;
+    REQUIRE(::read(pipe_fd[0], &first, sizeof first) == sizeof first);
+    volatile std::uint32_t spun = 0;  // volatile: the loop is not optimised away
+    for (std::uint32_t i = 0; i < spin; ++i)
+      spun = i;
+    (void)spun;
     ::kill(child, SIGKILL);
     int status = 0;
     REQUIRE(::waitpid(child, &status, 0) == child);
+    // Every save reported before the kill is still in the pipe.
+    int last = first;
+    for (int k = 0; ::read(pipe_fd[0], &k, sizeof k) == sizeof k;)
+      last = k;
     ::close(pipe_fd[0]);
-    INFO("round " << round << ": last reported save " << last);
+    INFO("round " << round << ", spin " << spin << ": generations " << first << ".." << last
+                  << " saved before the kill");
     REQUIRE(WIFSIGNALED(status));
-    const auto [load_status, gen] = load_fresh(file, true);
+    REQUIRE(WTERMSIG(status) == SIGKILL);
+    REQUIRE(first == stored + 1);  // the child went on from what the file held
+    const auto [load_status, gen] = load_big();
     CHECK(load_status == LoadStatus::Loaded);
-    // A whole generation (the last reported one or a later one), never a mix (-2) or defaults (-1).
-    CHECK(gen >= last);
+    CHECK((gen == last || gen == last + 1));
+    if (gen == last)
+      ++old_seen;
+    if (gen == last + 1)
+      ++new_seen;
+    stored = std::max(gen, last);  // after a failed check, go on from what was saved
   }
+  // Both outcomes are the point; say how often each came up.
+  INFO("old file " << old_seen << " times, new file " << new_seen << " times");
+  CHECK(old_seen + new_seen == kRounds);
+}
+
+TEST_CASE("take_defaults: a device's factory settings are what load() and 0x1011 give back",
+          "[storage]") {
+  TempDir dir;
+  const fs::path file = dir / "node3.par";
+  ObjectDictionary od;
+  ParameterStore store(od, file.string(), test_support::null_logger());
+  node(od, store);
+  // The firmware's factory settings, written once the dictionary is built.
+  (void)od.set(0x2000, 0, std::uint16_t{2500});
+  (void)od.set(0x1A00, 1, std::uint32_t{0x2000'0010});
+  (void)od.set(0x1A00, 0, std::uint8_t{1});
+  store.take_defaults();
+
+  change(od, 6);
+  (void)od.set(0x1A00, 0, std::uint8_t{0});
+  CHECK(store.load().status == LoadStatus::NoFile);
+  CHECK(od.get<std::uint16_t>(0x2000, 0) == 2500);  // the factory value, not the EntrySpec's 1500
+  CHECK(od.get<std::uint8_t>(0x1A00, 0) == 1);
+  CHECK(od.get<std::uint32_t>(0x1A00, 1) == 0x2000'0010u);
+  CHECK(od.get<std::uint16_t>(0x1017, 0) == 0);  // no factory value: the EntrySpec default
+
+  change(od, 7);
+  REQUIRE(sdo_write32(od, 0x1010, 1, od::kSignatureSave) == SdoAbort::None);
+  CHECK(store.load().status == LoadStatus::Loaded);
+  CHECK(od.get<std::uint16_t>(0x2000, 0) == 1007);
+  REQUIRE(sdo_write32(od, 0x1011, 1, od::kSignatureLoad) == SdoAbort::None);
+  CHECK(store.load().status == LoadStatus::NoFile);
+  CHECK(od.get<std::uint16_t>(0x2000, 0) == 2500);
+  CHECK(od.get<std::uint8_t>(0x1A00, 0) == 1);
+}
+
+TEST_CASE(
+    "A store without a file: 0x1010 and 0x1011 read 0 and abort 0x08000020, load() gives the "
+    "defaults",
+    "[storage]") {
+  ObjectDictionary od;
+  auto [log, sink] = test_support::capturing_logger();
+  ParameterStore store(od, "", log);
+  node(od, store);
+  CHECK_FALSE(store.has_file());
+  for (std::uint8_t s = 1; s <= 4; ++s) {
+    INFO("sub-index " << int{s});
+    CHECK(od.get<std::uint32_t>(0x1010, s) == 0);
+    CHECK(od.get<std::uint32_t>(0x1011, s) == 0);
+    CHECK(sdo_write32(od, 0x1010, s, od::kSignatureSave) == SdoAbort::CannotBeStored);
+    CHECK(sdo_write32(od, 0x1011, s, od::kSignatureLoad) == SdoAbort::CannotBeStored);
+  }
+  CHECK(store.store(StoreScope::All) == SdoAbort::CannotBeStored);
+  (void)od.set(0x2000, 0, std::uint16_t{2222});
+  store.take_defaults();
+  change(od, 3);
+  CHECK(store.load().status == LoadStatus::NoFile);
+  CHECK(od.get<std::uint16_t>(0x2000, 0) == 2222);
+  CHECK(od.get<std::uint16_t>(0x1017, 0) == 0);
+  CHECK(sink->lines().empty());  // nothing to report: no file is expected
+}
+
+TEST_CASE(
+    "load() writes each mapping count after its entries, so a PDO engine never sees a bad mapping",
+    "[storage][pdo]") {
+  TempDir dir;
+  const fs::path file = dir / "node3.par";
+  ObjectDictionary od;
+  ParameterStore store(od, file.string(), test_support::null_logger());
+  node(od, store);
+  od.add_var(0x2003, {.name = "mapped", .type = DataType::Unsigned32, .pdo_mappable = true});
+  auto [log, sink] = test_support::capturing_logger();
+  Tpdo tpdo(od, 1, log);
+  (void)od.set(0x1A00, 1, std::uint32_t{0x2003'0020});
+  (void)od.set(0x1A00, 2, std::uint32_t{0x2003'0020});
+  (void)od.set(0x1A00, 0, std::uint8_t{2});
+  REQUIRE(store.store(StoreScope::All) == SdoAbort::None);
+  // As after a reset: the mapping back at its defaults (count 0, entries 0).
+  for (std::uint8_t s = 0; s <= 2; ++s) {
+    Entry& e = od.at(0x1A00, s);
+    (void)od.write(e, e.default_bytes(), Via::Local, RunHooks::No);
+  }
+  REQUIRE(tpdo.length() == 0);
+  CHECK(store.load(ResetKind::Communication).status == LoadStatus::Loaded);
+  CHECK(tpdo.length() == 8);
+  CHECK_FALSE(sink->contains("does not resolve"));
+  CHECK(sink->lines().empty());
+}
+
+TEST_CASE("A corrupt parameter file at reset is an EMCY 0x6300 and a log line - a save clears it",
+          "[storage][emcy]") {
+  TempDir dir;
+  const fs::path file = dir / "node3.par";
+  save_generation(file, 2);
+  std::vector<std::uint8_t> bytes = read_bytes(file);
+  bytes[bytes.size() / 2] ^= 0x40;
+  write_bytes(file, bytes);
+
+  ObjectDictionary od;
+  auto [log, sink] = test_support::capturing_logger();
+  ParameterStore store(od, file.string(), log);
+  node(od, store);
+  LocalNode local(od, 3, test_support::null_logger());
+  store.report_through(local);
+  std::vector<LoadStatus> loads;
+  local.on_reset([&](ResetKind kind) { loads.push_back(store.load(kind).status); });
+  const TimePoint t0{};
+  FrameQueue out;
+  local.start(t0, out);
+  local.on_time(t0, out);  // pre-operational: the EMCY queued during the reset goes
+  REQUIRE(loads == std::vector<LoadStatus>{LoadStatus::Corrupt});
+  CHECK(sink->contains("fails its checksum", spdlog::level::err));
+  CHECK(generation(od) == -1);  // the defaults
+  // Boot-up, then EMCY 0x6300 "data set", error register 0x01 (generic).
+  REQUIRE(out.frames.size() == 2);
+  CHECK(out.frames[0] == Frame::make(0x703, {0x00}));
+  CHECK(out.frames[1] == Frame::make(0x083, {0x00, 0x63, 0x01, 0, 0, 0, 0, 0}));
+  CHECK(od.get<std::uint8_t>(0x1001, 0) == 0x01);
+  CHECK(od.get<std::uint32_t>(0x1003, 1) == 0x6300u);
+
+  // A reset that still finds it corrupt logs it again; the error stays active.
+  out.frames.clear();
+  local.on_frame(make_nmt_command_frame(NmtCommand::ResetCommunication, 3), t0 + 1ms, out);
+  local.on_time(t0 + 1ms, out);
+  CHECK(loads.back() == LoadStatus::Corrupt);
+  CHECK(local.emcy().is_active(EmcyCode::DataSet));
+
+  // "save" to 0x1010 writes a good file: the error is reset (EMCY 0x0000).
+  out.frames.clear();
+  change(od, 5);
+  local.on_frame(Frame::make(0x603, {0x23, 0x10, 0x10, 0x01, 's', 'a', 'v', 'e'}), t0 + 2ms, out);
+  local.on_time(t0 + 2ms, out);
+  const auto sent = [&](const Frame& f) {
+    return std::find(out.frames.begin(), out.frames.end(), f) != out.frames.end();
+  };
+  CHECK(out.frames.size() == 2);
+  CHECK(sent(Frame::make(0x583, {0x60, 0x10, 0x10, 0x01, 0, 0, 0, 0})));  // download response
+  CHECK(sent(Frame::make(0x083, {0x00, 0x00, 0x00, 0, 0, 0, 0, 0})));     // error reset
+  CHECK(od.get<std::uint8_t>(0x1001, 0) == 0x00);
+  local.on_frame(make_nmt_command_frame(NmtCommand::ResetNode, 3), t0 + 3ms, out);
+  CHECK(loads.back() == LoadStatus::Loaded);
+  CHECK(generation(od) == 5);
 }

@@ -301,6 +301,80 @@ TEST_CASE("CiA 301 §7.5.2.37: TPDO type 254 with inhibit time and event timer",
   CHECK(q.frames.size() == 6);
 }
 
+TEST_CASE(
+    "CiA 301 §7.5.2.37: TPDO type 255 (event driven, device profile) - change, inhibit, event "
+    "timer, never SYNC",
+    "[pdo]") {
+  // CiA 301 tells 254 (the event is manufacturer-specific) from 255 (the event
+  // is the device profile's); both are event driven. Here the event is the
+  // same for both: a change of a mapped value, request_transmission(), or the
+  // event timer. 255 is the default of every 0x18xx:02.
+  Dictionary d;
+  CHECK(d.od.get<std::uint8_t>(0x1800, 2) == 255);
+  Tpdo tpdo(d.od, 1, test_support::null_logger());
+  Tpdo synchronous(d.od, 2, test_support::null_logger());  // type 1: the SYNCs below are real
+  const std::uint32_t cob = 0x180 + kNode;
+  d.map(0x1800, 0x1A00, cob, {pdo_mapping(0x2000, 0, 16)}, 255);
+  d.map(0x1801, 0x1A01, 0x285, {pdo_mapping(0x2002, 0, 8)}, 1);
+  REQUIRE(d.sdo_write(0x1800, 1, cob | od::kCobIdInvalid) == SdoAbort::None);
+  REQUIRE(d.sdo_write(0x1800, 3, std::uint16_t{30}) == SdoAbort::None);  // 3 ms
+  REQUIRE(d.sdo_write(0x1800, 5, std::uint16_t{50}) == SdoAbort::None);  // 50 ms
+  REQUIRE(d.sdo_write(0x1800, 1, cob) == SdoAbort::None);
+  REQUIRE(d.od.get<std::uint8_t>(0x1800, 2) == 255);
+
+  FrameQueue q;
+  tpdo.set_active(true, t0);
+  synchronous.set_active(true, t0);
+  tpdo.on_time(t0, q);  // the initial value, at once
+  REQUIRE(q.frames.size() == 1);
+  CHECK(q.frames[0] == data_frame(cob, {0x00, 0x00}));
+
+  // A change within the inhibit time goes out when it ends, to the nanosecond.
+  run_until(tpdo, at(1ms), q);
+  d.od.set(0x2000, 0, std::uint16_t{0x0A0B});
+  CHECK(us(*tpdo.next_deadline()) == 3000);
+  run_until(tpdo, at(3ms) - 1ns, q);
+  CHECK(q.frames.size() == 1);
+  run_until(tpdo, at(3ms), q);
+  REQUIRE(q.frames.size() == 2);
+  CHECK(q.frames[1] == data_frame(cob, {0x0B, 0x0A}));
+
+  // SYNCs: the type 1 TPDO sends at each, the type 255 one at none, changed or not.
+  for (int n = 1; n <= 3; ++n) {
+    run_until(tpdo, at(n * 10ms), q);
+    tpdo.on_sync(sync_at(at(n * 10ms)), q);
+    synchronous.on_sync(sync_at(at(n * 10ms)), q);
+  }
+  REQUIRE(q.frames.size() == 5);
+  for (std::size_t k = 2; k < 5; ++k)
+    CHECK(q.frames[k].id == 0x285);
+
+  // Quiet: the event timer resends 50 ms after the last transmission (3 ms).
+  run_until(tpdo, at(53ms) - 1ns, q);
+  CHECK(q.frames.size() == 5);
+  run_until(tpdo, at(53ms), q);
+  REQUIRE(q.frames.size() == 6);
+  CHECK(q.frames[5] == data_frame(cob, {0x0B, 0x0A}));
+
+  // An application request sends at once (the inhibit time has passed).
+  run_until(tpdo, at(60ms), q);
+  CHECK(tpdo.request_transmission());
+  run_until(tpdo, at(60ms), q);
+  REQUIRE(q.frames.size() == 7);
+  CHECK(us(*tpdo.last_transmission()) == 60000);
+
+  // 254 and 255 are interchangeable here: switching keeps the PDO event driven.
+  REQUIRE(d.sdo_write(0x1800, 1, cob | od::kCobIdInvalid) == SdoAbort::None);
+  REQUIRE(d.sdo_write(0x1800, 2, std::uint8_t{254}) == SdoAbort::None);
+  REQUIRE(d.sdo_write(0x1800, 1, cob) == SdoAbort::None);
+  run_until(tpdo, at(70ms), q);
+  const std::size_t before = q.frames.size();
+  d.od.set(0x2000, 0, std::uint16_t{0x0C0D});
+  run_until(tpdo, at(80ms), q);
+  REQUIRE(q.frames.size() == before + 1);
+  CHECK(q.frames.back() == data_frame(cob, {0x0D, 0x0C}));
+}
+
 TEST_CASE("CiA 301 §7.5.2.37: TPDO type 0 is sent at the SYNC after a change or request", "[pdo]") {
   Dictionary d;
   Tpdo tpdo(d.od, 1, test_support::null_logger(), TpdoOptions{.send_on_activation = false});

@@ -8,9 +8,13 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <numbers>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <fmt/format.h>
@@ -59,16 +63,17 @@ class Recorder final : public canopen::Service {
 
 // A CANopen master on the sim: bus: SDO clients for the nodes, NMT commands.
 struct Bench {
-  explicit Bench(std::uint64_t seed, std::vector<std::uint8_t> nodes = {1, 2, 3, 4, 5}, double time_scale = 1.0)
+  explicit Bench(std::uint64_t seed, std::vector<std::uint8_t> nodes = {1, 2, 3, 4, 5}, double time_scale = 1.0,
+                 std::string store_directory = {}, std::shared_ptr<spdlog::logger> log = test_support::null_logger())
       : bus(executor), master_bus(bus.attach("master")), driver(executor, *master_bus, test_support::null_logger()) {
     driver.add(recorder);
     emulator::EmulatedDriveOptions options;
     options.seed = seed;
     options.time_scale = time_scale;
+    options.store_directory = std::move(store_directory);
     robot = std::make_unique<EmulatedRobot>(
         emulator::load_robot_setup(DS402_EXAMPLE_ROBOT_TOML), nodes, executor,
-        [this](std::uint8_t node) { return bus.attach(fmt::format("node{}", node)); }, test_support::null_logger(),
-        options);
+        [this](std::uint8_t node) { return bus.attach(fmt::format("node{}", node)); }, std::move(log), options);
     for (const std::uint8_t node : nodes) {
       clients.push_back(std::make_unique<canopen::SdoClient>(node, test_support::null_logger()));
       driver.add(*clients.back());
@@ -139,6 +144,29 @@ struct Bench {
   std::unique_ptr<EmulatedRobot> robot;
   std::vector<std::unique_ptr<canopen::SdoClient>> clients;
 };
+
+// A fresh directory under the system's temporary directory, removed at the end.
+class TempDir {
+ public:
+  TempDir() {
+    std::string pattern = (std::filesystem::temp_directory_path() / "ds402-robot-store-XXXXXX").string();
+    if (::mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
+    path_ = pattern;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+constexpr std::uint32_t kSave = 0x6576'6173;  // "save", CiA 301 §7.5.2.13
+constexpr std::uint32_t kLoad = 0x6461'6F6C;  // "load", CiA 301 §7.5.2.14
 
 constexpr std::uint16_t kTargetReached = 1U << 10;
 constexpr std::uint16_t kHomingAttained = 1U << 12;
@@ -229,7 +257,8 @@ TEST_CASE("emulated robot: node 1 homes by SDO writes only, on the index the tru
   CHECK(b.executor.now() - started < 60s);
 }
 
-TEST_CASE("emulated robot: an NMT reset node restores the drive's stored PDO set", "[robot][nmt]") {
+TEST_CASE("emulated robot: an NMT reset node restores the drive's default PDO set - nothing is saved without a store",
+          "[robot][nmt]") {
   const std::uint64_t seed = 5;
   INFO("seed " << seed);
   Bench b(seed, {1, 2});
@@ -237,6 +266,7 @@ TEST_CASE("emulated robot: an NMT reset node restores the drive's stored PDO set
   b.executor.run_for(10ms);
   REQUIRE(b.read<std::uint8_t>(1, 0x1A00, 0) == 2);  // TPDO1: statusword + 0x6061
   REQUIRE(b.read<std::uint32_t>(1, 0x1A00, 1) == 0x6041'0010);
+  CHECK(b.read<std::uint32_t>(1, 0x1010, 1) == 0);  // no store directory: the drive does not save
 
   // The master remaps TPDO1 (CiA 301 procedure: invalid, count 0) and sets a heartbeat.
   b.write<std::uint32_t>(1, 0x1800, 1, 0x8000'0181);
@@ -262,6 +292,115 @@ TEST_CASE("emulated robot: an NMT reset node restores the drive's stored PDO set
   CHECK((b.read<std::uint32_t>(1, 0x1800, 1) & 0x8000'07FF) == 0x181);  // valid again, pre-defined COB-ID
   CHECK(b.read<std::uint16_t>(1, 0x1017, 0) == 0);
   CHECK(b.read<std::uint32_t>(1, 0x1000, 0) == 0x0002'0192);
+}
+
+TEST_CASE("emulated robot: save to 0x1010 survives an NMT reset node, load to 0x1011 gives the defaults back",
+          "[robot][nmt][storage]") {
+  const std::uint64_t seed = 7;
+  INFO("seed " << seed);
+  TempDir dir;
+  Bench b(seed, {1, 2}, 1.0, dir.path().string());
+  b.robot->power_on();
+  b.executor.run_for(10ms);
+  const auto speed = b.read<std::uint32_t>(1, 0x6099, 1);  // the configuration's homing speed
+  for (std::uint8_t sub = 1; sub <= 4; ++sub) {
+    CHECK(b.read<std::uint32_t>(1, 0x1010, sub) == 1);  // saves on command
+    CHECK(b.read<std::uint32_t>(1, 0x1011, sub) == 1);
+  }
+
+  // Node 1 is changed and saved; node 2 changed only.
+  for (const std::uint8_t node : {std::uint8_t{1}, std::uint8_t{2}}) {
+    b.write<std::uint32_t>(node, 0x6099, 1, speed + 1234);
+    b.write<std::uint16_t>(node, 0x1017, 0, 250);
+  }
+  b.write<std::uint32_t>(1, 0x1010, 1, kSave);
+  const auto file = dir.path() / "node-01.params";
+  CHECK(std::filesystem::exists(file));
+  CHECK_FALSE(std::filesystem::exists(dir.path() / "node-02.params"));
+
+  b.recorder.frames.clear();
+  b.nmt(0x81, 0);  // reset node, every node
+  b.executor.run_for(10ms);
+  CHECK(b.recorder.boot_ups() == std::vector<std::uint8_t>{1, 2});
+  CHECK(b.read<std::uint32_t>(1, 0x6099, 1) == speed + 1234);
+  CHECK(b.read<std::uint16_t>(1, 0x1017, 0) == 250);
+  CHECK(b.read<std::uint32_t>(2, 0x6099, 1) == speed);
+  CHECK(b.read<std::uint16_t>(2, 0x1017, 0) == 0);
+  CHECK(b.read<std::uint8_t>(1, 0x1A00, 0) == 2);  // the drive's PDO set, saved with the rest
+  CHECK(b.read<std::uint32_t>(1, 0x1A00, 1) == 0x6041'0010);
+
+  // "load": nothing changes until the next reset, then the defaults are back.
+  b.write<std::uint32_t>(1, 0x1011, 1, kLoad);
+  CHECK_FALSE(std::filesystem::exists(file));
+  CHECK(b.read<std::uint32_t>(1, 0x6099, 1) == speed + 1234);
+  b.nmt(0x81, 1);
+  b.executor.run_for(10ms);
+  CHECK(b.read<std::uint32_t>(1, 0x6099, 1) == speed);
+  CHECK(b.read<std::uint16_t>(1, 0x1017, 0) == 0);
+  // The defaults are the drive's factory settings: its PDO set, not an empty mapping.
+  CHECK(b.read<std::uint8_t>(1, 0x1A00, 0) == 2);
+  CHECK(b.read<std::uint32_t>(1, 0x1A00, 2) == 0x6061'0008);
+}
+
+TEST_CASE("emulated robot: stored parameters are loaded at power-on - a corrupt file is an EMCY 0x6300",
+          "[robot][storage][emcy]") {
+  const std::uint64_t seed = 8;
+  INFO("seed " << seed);
+  TempDir dir;
+  std::uint32_t speed = 0;
+  {
+    Bench b(seed, {1, 2}, 1.0, dir.path().string());
+    b.robot->power_on();
+    b.executor.run_for(10ms);
+    speed = b.read<std::uint32_t>(1, 0x6099, 1);
+    for (const std::uint8_t node : {std::uint8_t{1}, std::uint8_t{2}}) {
+      b.write<std::uint32_t>(node, 0x6099, 1, speed + 100 * node);
+      b.write<std::uint32_t>(node, 0x1010, 1, kSave);
+    }
+  }
+  // Power off, and node 2's file loses a byte in the middle.
+  const auto file2 = dir.path() / "node-02.params";
+  std::vector<char> bytes(std::filesystem::file_size(file2));
+  {
+    std::ifstream in(file2, std::ios::binary);
+    in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    REQUIRE(in);
+  }
+  REQUIRE(bytes.size() > 40);
+  bytes.erase(bytes.begin() + static_cast<std::ptrdiff_t>(bytes.size() / 2));
+  {
+    std::ofstream out(file2, std::ios::binary | std::ios::trunc);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  }
+
+  auto [log, sink] = test_support::capturing_logger();
+  Bench b(seed, {1, 2}, 1.0, dir.path().string(), log);
+  b.robot->power_on();
+  b.executor.run_for(10ms);
+  CHECK(b.read<std::uint32_t>(1, 0x6099, 1) == speed + 100);  // node 1: its file
+  CHECK(b.read<std::uint32_t>(2, 0x6099, 1) == speed);        // node 2: the defaults
+  CHECK(sink->contains(file2.string(), spdlog::level::err));
+  CHECK(sink->contains("the defaults are used", spdlog::level::err));
+  // EMCY 0x6300 "data set" from node 2 after its boot-up, none from node 1.
+  std::vector<Frame> emcy;
+  for (const auto& seen : b.recorder.frames) {
+    if (seen.frame.id == 0x081 || seen.frame.id == 0x082) emcy.push_back(seen.frame);
+  }
+  REQUIRE(emcy.size() == 1);
+  CHECK(emcy[0] == Frame::make(0x082, {0x00, 0x63, 0x01, 0, 0, 0, 0, 0}));
+  CHECK(b.read<std::uint8_t>(2, 0x1001, 0) == 0x01);
+  CHECK(b.read<std::uint32_t>(2, 0x1003, 1) == 0x6300);
+
+  // Saving again writes a good file and resets the error.
+  b.recorder.frames.clear();
+  b.write<std::uint32_t>(2, 0x1010, 1, kSave);
+  b.executor.run_for(1ms);
+  CHECK(b.read<std::uint8_t>(2, 0x1001, 0) == 0x00);
+  bool reset_sent = false;
+  for (const auto& seen : b.recorder.frames) {
+    reset_sent = reset_sent || seen.frame == Frame::make(0x082, {0, 0, 0, 0, 0, 0, 0, 0});
+  }
+  CHECK(reset_sent);
 }
 
 TEST_CASE("emulated robot: physics runs time_scale times faster than the executor's time", "[robot]") {

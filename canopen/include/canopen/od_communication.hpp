@@ -85,8 +85,10 @@ struct CommunicationConfig {
   std::uint8_t valid_rpdos = 0x0F;
   std::uint8_t valid_tpdos = 0x0F;
   std::uint8_t max_mapped_objects = 8;  ///< sub-indices 1..n of the mapping records (1..64)
-  /// 0x1010 / 0x1011: called with the sub-index when the signature is written;
-  /// unset means the device does not store (0x1010 reads 0, a write aborts 0x08000020).
+  /// 0x1010 / 0x1011 sub-indices 1 all, 2 communication, 3 application,
+  /// 4 manufacturer defined parameters (StoreScope in parameter_store.hpp):
+  /// called with the sub-index when the signature is written; unset means the
+  /// device does not store (each sub-index reads 0, a write aborts 0x08000020).
   std::function<SdoAbort(std::uint8_t sub)> store_parameters;
   std::function<SdoAbort(std::uint8_t sub)> restore_defaults;
 };
@@ -98,7 +100,7 @@ struct CommunicationConfig {
 ///  - 0x1003:00 write 0 clears the history; any other value: 0x06090030.
 ///  - 0x1005, 0x1014, 0x14xx:01, 0x18xx:01: 29-bit CAN-ID, a restricted CAN-ID,
 ///    or a change of the CAN-ID while the object is valid / generating: 0x06090030.
-///  - 0x1010, 0x1011: a wrong signature: 0x08000020.
+///  - 0x1010, 0x1011 (sub-indices 1..4): a wrong signature: 0x08000020.
 ///  - 0x1016: reserved bits set or invalid node-ID: 0x06090030; two entries
 ///    monitoring the same node: 0x06040043.
 ///  - 0x14xx:02 / 0x18xx:02 reserved transmission types: 0x06090030;

@@ -14,13 +14,20 @@
 //   ServiceDriver   the node and the device on the executor and the bus
 // and the power-on (power_on()) resets the node and sends its boot-up.
 //
-// Stored parameters. The values the device writes at construction (identity,
-// the default PDO set) differ from the OD's entry defaults; they are the
-// drive's stored parameters (what 0x1010 would keep). Every NMT reset first
-// restores the entry defaults (LocalNode), then these stored values (for a
-// reset communication those in 0x1000..0x1FFF only), so the PDO set survives
-// an NMT reset. A reset node also makes the position unreferenced
-// (Cia402Device::invalidate_home).
+// Stored parameters (CiA 301 0x1010 / 0x1011) are the drive's
+// canopen::ParameterStore, one notion: what an NMT reset brings back is the
+// drive's defaults, then its parameter file if it has one. The defaults are
+// the OD's entry defaults with the factory settings the device writes at
+// construction (the default PDO set) taken over (ParameterStore::
+// take_defaults), so "load" to 0x1011 gives that PDO set back, not an empty
+// one. With EmulatedDriveOptions::store_directory the file is
+// <directory>/node-NN.params and "save" to 0x1010 writes it (atomically, with
+// a CRC); a corrupt file is logged, sent as EMCY 0x6300 and the defaults are
+// used. Without a directory the drive does not save (0x1010 / 0x1011 read 0,
+// a write aborts 0x08000020) and every reset gives the defaults. A reset node
+// loads every scope, a reset communication 0x1000..0x1FFF; a reset node also
+// restarts the application and makes the position unreferenced
+// (Cia402Device::reset_application).
 //
 // Time scale. The physics and the drive's firmware (axis, control cycle,
 // homing, profiles) run on physics time
@@ -47,6 +54,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -61,6 +69,10 @@
 
 namespace spdlog {
 class logger;
+}
+
+namespace canopen {
+class ParameterStore;
 }
 
 namespace emulator {
@@ -91,6 +103,10 @@ struct EmulatedDriveOptions {
   canopen::Duration min_wake_interval{0};
   /// Keep the log of true switch and index edges (Axis::truth_edges).
   bool record_truth_edges = false;
+  /// Where the drives keep their stored parameters (0x1010 "save"): one file
+  /// per node, canopen::parameter_file_name(node), e.g. node-03.params. The
+  /// directory must exist. Empty: the drives do not save.
+  std::string store_directory;
 };
 
 /// The switch draws' seed of node `node` for a robot seeded with `seed`
@@ -116,6 +132,8 @@ class EmulatedDrive {
   const DriveSetup& setup() const { return setup_; }
   canopen::LocalNode& node();
   canopen::ObjectDictionary& dictionary() { return od_; }
+  /// 0x1010 / 0x1011: the drive's defaults and, with a store directory, its file.
+  canopen::ParameterStore& parameter_store() { return *store_; }
   Cia402Device& device();
   const Cia402Device& device() const;
   canopen::Bus& bus() { return *bus_; }
@@ -130,8 +148,7 @@ class EmulatedDrive {
 
  private:
   class DeviceService;
-  void take_stored_parameters();
-  void restore_stored_parameters(canopen::ResetKind kind);
+  void complete_reset(canopen::ResetKind kind);
   void log_start_up() const;
 
   DriveSetup setup_;
@@ -142,15 +159,11 @@ class EmulatedDrive {
   TimeScale time_;
   Axis axis_;
   canopen::ObjectDictionary od_;
+  std::unique_ptr<canopen::ParameterStore> store_;
   std::unique_ptr<canopen::LocalNode> node_;
   std::unique_ptr<Cia402Device> device_;
   std::unique_ptr<DeviceService> device_service_;
   std::unique_ptr<canopen::ServiceDriver> driver_;
-  struct StoredValue {
-    canopen::Entry* entry;
-    std::vector<std::uint8_t> bytes;
-  };
-  std::vector<StoredValue> stored_;
   bool powered_ = false;
 };
 
