@@ -91,9 +91,16 @@ void IpcBus::fail(std::error_code error) {
   if (!error_) error_ = error;
 }
 
+static_assert(linux_can::kCanFdMtu == 72, "IpcBus::queue_ holds struct canfd_frame packets");
+
 std::error_code IpcBus::send(const Frame& frame) {
   if (!frame.valid()) return BusErrc::InvalidFrame;
   if (error_) return BusErrc::Disconnected;
+  if (held_) {
+    queued_size_[queued_] = static_cast<std::uint8_t>(linux_can::encode(frame, queue_[queued_]));
+    if (++queued_ == kSendBatch) write_queued();
+    return {};
+  }
   std::array<std::uint8_t, linux_can::kCanFdMtu> packet{};
   const std::size_t size = linux_can::encode(frame, packet);
   for (;;) {
@@ -112,6 +119,37 @@ std::error_code IpcBus::send(const Frame& frame) {
   }
   ++counters_.tx_frames;
   return {};
+}
+
+void IpcBus::release() {
+  held_ = false;
+  if (queued_ > 0) write_queued();
+}
+
+void IpcBus::write_queued() {
+  std::array<iovec, kSendBatch> iov;
+  std::array<mmsghdr, kSendBatch> messages;
+  for (std::size_t i = 0; i < queued_; ++i) {
+    iov[i] = {queue_[i].data(), queued_size_[i]};
+    messages[i] = {};
+    messages[i].msg_hdr.msg_iov = &iov[i];
+    messages[i].msg_hdr.msg_iovlen = 1;
+  }
+  std::size_t done = 0;
+  while (done < queued_ && !error_) {
+    const int n = ::sendmmsg(fd_, messages.data() + done, static_cast<unsigned>(queued_ - done),
+                             MSG_DONTWAIT | MSG_NOSIGNAL);
+    if (n > 0) {
+      done += static_cast<std::size_t>(n);
+      counters_.tx_frames += static_cast<std::uint64_t>(n);
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && is_disconnect(errno)) fail(BusErrc::Disconnected);
+    break;  // EAGAIN / ENOBUFS: the hub is behind; the rest is refused, as send() would
+  }
+  counters_.tx_dropped += queued_ - done;
+  queued_ = 0;
 }
 
 bool IpcBus::accept_packet(std::span<const std::uint8_t> packet, Frame& frame) {
@@ -167,9 +205,10 @@ std::optional<RxFrame> IpcBus::receive() {
 
 std::size_t IpcBus::receive_many(std::span<RxFrame> out) {
   if (error_ || out.empty()) return 0;
-  std::array<std::array<std::uint8_t, ipc::kReadBufferSize>, kReceiveBatch> buffers{};
-  std::array<iovec, kReceiveBatch> iov{};
-  std::array<mmsghdr, kReceiveBatch> messages{};
+  // Not zeroed: the kernel writes what is read, and msg_len says how much.
+  std::array<std::array<std::uint8_t, ipc::kReadBufferSize>, kReceiveBatch> buffers;
+  std::array<iovec, kReceiveBatch> iov;
+  std::array<mmsghdr, kReceiveBatch> messages;
   std::size_t written = 0;
   while (written < out.size()) {
     const std::size_t want = std::min(out.size() - written, kReceiveBatch);

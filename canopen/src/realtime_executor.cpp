@@ -17,6 +17,8 @@
 #include <utility>
 #include <vector>
 
+#include "canopen/ipc_bus.hpp"
+
 namespace canopen {
 
 namespace {
@@ -31,6 +33,11 @@ constexpr std::uint64_t kFirstWatchKey = 2;
 // Frames taken from one bus per wakeup before the loop looks at timers and the
 // other buses again; epoll is level-triggered, so the rest are not lost.
 constexpr int kFramesPerWakeup = 64;
+// An ipc: bus gives up to this many in one recvmmsg() (IpcBus::receive_many):
+// one system call per wakeup instead of one per frame and one more to find
+// the socket empty. Bus has no batch receive of its own, so the executor
+// knows this one transport (a virtual Bus::receive_many would serve all).
+constexpr std::size_t kIpcBatch = 64;
 
 [[noreturn]] void throw_errno(const char* what) {
   throw std::system_error(errno, std::generic_category(), what);
@@ -68,6 +75,7 @@ itimerspec absolute_expiry(std::optional<TimePoint> when) {
 struct RealTimeExecutor::Impl {
   struct Watch {
     Bus* bus = nullptr;
+    IpcBus* ipc = nullptr;  // the same bus when it is an ipc: one: drained in batches
     int fd = -1;
     bool polled = false;  // registered with epoll
     FrameHandler handler;
@@ -93,6 +101,8 @@ struct RealTimeExecutor::Impl {
   std::unordered_map<std::uint64_t, std::shared_ptr<Watch>> watches;
   std::unordered_map<Bus*, std::uint64_t> watch_key_of;
   std::uint64_t next_watch_key = kFirstWatchKey;
+  std::array<RxFrame, kIpcBatch> ipc_batch{};  // drain()'s scratch for ipc: buses
+  std::vector<IpcBus*> ipc_buses;              // the watched ones, held for a turn
 
   Impl() {
     if (epoll.get() < 0)
@@ -176,6 +186,12 @@ struct RealTimeExecutor::Impl {
       target = deadline;
     if (target == armed)
       return;
+    // A later expiry than the armed one (a timeout pushed out, as an SDO or
+    // heartbeat timer is on every frame), or none: keep the earlier one. Its
+    // wakeup finds nothing due and arms then; that saves a timerfd_settime()
+    // per frame for one spurious wakeup per timeout period.
+    if (armed && (!target || *armed <= *target))
+      return;
     const itimerspec spec = absolute_expiry(target);
     if (::timerfd_settime(timer.get(), TFD_TIMER_ABSTIME, &spec, nullptr) != 0) {
       throw_errno("RealTimeExecutor: timerfd_settime");
@@ -190,7 +206,15 @@ struct RealTimeExecutor::Impl {
     // Keep the watch (and its handler) alive even if the handler unwatches.
     const std::shared_ptr<Watch> w = found->second;
     int taken = 0;
-    while (taken < kFramesPerWakeup) {
+    if (w->ipc != nullptr) {
+      // Frames of the batch after a handler unwatched the bus are dropped, as
+      // they would be by closing it.
+      const std::size_t n = w->ipc->receive_many(ipc_batch);
+      for (std::size_t i = 0; i < n && w->bus != nullptr; ++i)
+        w->handler(ipc_batch[i]);
+      taken = static_cast<int>(n);
+    }
+    while (w->ipc == nullptr && taken < kFramesPerWakeup) {
       if (w->bus == nullptr)
         return;  // unwatched by the handler
       auto rx = w->bus->receive();
@@ -213,6 +237,18 @@ struct RealTimeExecutor::Impl {
     }
   }
 
+  // One turn of the loop (the callbacks run between two epoll_wait()s) sends
+  // on the watched ipc: buses in one batch each: what an engine emits at once
+  // leaves in one sendmmsg(), written before the loop waits again.
+  void hold_sends() noexcept {
+    for (IpcBus* bus : ipc_buses)
+      bus->hold();
+  }
+  void release_sends() {
+    for (IpcBus* bus : ipc_buses)
+      bus->release();
+  }
+
   void post_drain(std::uint64_t key) {
     push_posted([this, key] { drain(key, false); });
   }
@@ -222,12 +258,16 @@ struct RealTimeExecutor::Impl {
       throw std::logic_error("RealTimeExecutor::run: already running (run() is not reentrant)");
     running = true;
     struct Reset {
-      bool& flag;
-      ~Reset() { flag = false; }
-    } reset{running};
+      Impl& impl;
+      ~Reset() {
+        impl.release_sends();  // also when a callback threw
+        impl.running = false;
+      }
+    } reset{*this};
 
     std::array<epoll_event, 16> events{};
     for (;;) {
+      hold_sends();
       if (stop_requested.exchange(false, std::memory_order_acq_rel))
         return;
       run_posted();
@@ -238,7 +278,9 @@ struct RealTimeExecutor::Impl {
         return;
       arm(deadline);
 
+      release_sends();
       const int n = ::epoll_wait(epoll.get(), events.data(), static_cast<int>(events.size()), -1);
+      hold_sends();
       if (n < 0) {
         if (errno == EINTR)
           continue;
@@ -302,7 +344,13 @@ void RealTimeExecutor::watch(Bus& bus, FrameHandler handler) {
   }
   auto w = std::make_shared<Impl::Watch>();
   w->bus = &bus;
+  w->ipc = dynamic_cast<IpcBus*>(&bus);
   w->fd = bus.fd();
+  if (w->ipc != nullptr) {
+    impl_->ipc_buses.push_back(w->ipc);
+    if (impl_->running)
+      w->ipc->hold();  // watched from a callback: joins this turn's batch
+  }
   w->handler = std::move(handler);
   const std::uint64_t key = impl_->next_watch_key++;
   if (w->fd >= 0) {
@@ -327,6 +375,10 @@ void RealTimeExecutor::unwatch(Bus& bus) {
       ::epoll_ctl(impl_->epoll.get(), EPOLL_CTL_DEL, w->second->fd, nullptr);
     if (w->second->fd < 0)
       bus.set_ready_handler({});
+    if (IpcBus* ipc = w->second->ipc; ipc != nullptr) {
+      ipc->release();  // what this turn queued goes out now: the bus may be gone next
+      std::erase(impl_->ipc_buses, ipc);
+    }
     w->second->bus = nullptr;  // a drain in progress sees this and stops
     impl_->watches.erase(w);
   }

@@ -38,9 +38,6 @@ struct Planar {
 Planar times(Planar a, Planar b) {
   return {a.r * b.r - a.h * b.h, a.r * b.h + a.h * b.r};
 }
-Planar conj(Planar a) {
-  return {a.r, -a.h};
-}
 // sqrt rather than std::hypot: robot lengths neither overflow nor underflow, and
 // hypot's care costs more than the rest of a branch.
 double norm(Planar a) {
@@ -59,28 +56,48 @@ struct TwoLinkBranch {
   bool elbow_up = false;
 };
 
-// Both elbow solutions of w = e^{-i q2} (l2 + c e^{-i q3}); false if out of reach.
-bool solve_two_link(double l2, double link, double arg_c, Planar w, double seed_q2, double epsilon,
-                    std::array<TwoLinkBranch, 2>& out) {
+// The triangle shoulder - elbow - wrist of the two-link arm (l2, |c|) for a
+// wrist at `distance`: cos and sin of the elbow's bend, the bend, and the
+// angle at the shoulder between the wrist and the upper arm (arg of `reach`,
+// below, for the elbow with sign +1; the other elbow's reach is its conjugate).
+struct Triangle {
+  double cosine = 1.0;
+  double sine = 0.0;
+  double bend = 0.0;
+  double reach_arg = 0.0;
+};
+
+// False if a wrist at `distance` is out of reach, or the rest of the arm is a
+// point (link <= epsilon: q3 would be free).
+bool solve_triangle(double l2, double link, double distance, double epsilon, Triangle& t) {
   if (link <= epsilon) {
-    return false;  // the rest of the arm is a point: q3 would be free
+    return false;
   }
-  const double distance = norm(w);
   double cosine = (distance * distance - l2 * l2 - link * link) / (2.0 * l2 * link);
   if (std::abs(cosine) > 1.0 + kCosineSlack) {
     return false;
   }
   cosine = std::clamp(cosine, -1.0, 1.0);
-  const double bend = std::acos(cosine);
-  const double sine = std::sqrt(1.0 - cosine * cosine);
+  t.cosine = cosine;
+  t.sine = std::sqrt(1.0 - cosine * cosine);
+  t.bend = std::acos(cosine);
+  t.reach_arg = std::atan2(link * t.sine, l2 + link * cosine);
+  return true;
+}
+
+// Both elbow solutions of w = e^{-i q2} (l2 + c e^{-i q3}) for the triangle of
+// |w|; `w_arg` is arg(w). q2 comes unwrapped (normalize_to_limits wraps it).
+void solve_two_link(double l2, double link, double arg_c, const Triangle& t, Planar w, double w_arg,
+                    double distance, double seed_q2, double epsilon, std::array<TwoLinkBranch, 2>& out) {
   for (std::size_t k = 0; k < 2; ++k) {
     const double sign = k == 0 ? 1.0 : -1.0;
     TwoLinkBranch& branch = out[k];
-    branch.q3 = arg_c - sign * bend;
+    branch.q3 = arg_c - sign * t.bend;
     // With q3 = arg(c) - sign * bend, c e^{-i q3} = |c| e^{i sign bend}.
-    const Planar reach{l2 + link * cosine, link * sign * sine};
-    // e^{-i q2} = w / reach, so q2 = arg(reach * conj(w)).
-    branch.q2 = distance <= epsilon ? seed_q2 : arg(times(reach, conj(w)));
+    const Planar reach{l2 + link * t.cosine, link * sign * t.sine};
+    // e^{-i q2} = w / reach, so q2 = arg(reach) - arg(w); the elbows' reaches
+    // are conjugates, so one atan2 serves both.
+    branch.q2 = distance <= epsilon ? seed_q2 : sign * t.reach_arg - w_arg;
     // The elbow point is l2 e^{-i q2} = l2 w / reach (here scaled by |reach|^2 > 0); it is "up"
     // when above the shoulder-wrist line in the vertical plane, whatever way the plane's r axis
     // points.
@@ -90,7 +107,6 @@ bool solve_two_link(double l2, double link, double arg_c, Planar w, double seed_
     const double cross = w.r * elbow.h - w.h * elbow.r;
     branch.elbow_up = (w.r >= 0.0 ? cross : -cross) > 0.0;
   }
-  return true;
 }
 
 // The q4 for a position-only target: the seed's q4 when it lets the wrist-to-
@@ -168,14 +184,33 @@ ClosedFormSolutions solve_branches(const ArmGeometry& g, const JointLimitTable& 
   const double arg_c =
       c.r == 0.0 ? (c.h < 0.0 ? -kPi / 2.0 : kPi / 2.0) : arg(c);  // pitch targets: -pi/2
 
+  // A position-only target has no tool offset in the plane: the back
+  // shoulder's wrist point mirrors the front's (-r, h), so it has the same
+  // triangle and arg(w_back) = pi - arg(w_front) (mod 2 pi).
+  Triangle triangle;
+  bool have_triangle = false;
+  double front_w_arg = 0.0;
   for (const ShoulderBranch shoulder : {ShoulderBranch::Front, ShoulderBranch::Back}) {
     const bool front = shoulder == ShoulderBranch::Front;
     const double q1 = front ? facing : facing + kPi;
     const Planar w{(front ? radial : -radial) - tool.r, height - tool.h};
-    std::array<TwoLinkBranch, 2> elbows;
-    if (!solve_two_link(g.upper_arm, link, arg_c, w, seed[1], epsilon, elbows)) {
+    const double distance = norm(w);
+    const bool mirrored = !front && !target.pitch;
+    if (!mirrored) {
+      have_triangle = solve_triangle(g.upper_arm, link, distance, epsilon, triangle);
+    }
+    if (!have_triangle) {
       continue;
     }
+    double w_arg = 0.0;
+    if (distance > epsilon) {
+      w_arg = mirrored ? kPi - front_w_arg : arg(w);
+    }
+    if (front) {
+      front_w_arg = w_arg;
+    }
+    std::array<TwoLinkBranch, 2> elbows;
+    solve_two_link(g.upper_arm, link, arg_c, triangle, w, w_arg, distance, seed[1], epsilon, elbows);
     for (const TwoLinkBranch& elbow : elbows) {
       IkBranch& branch = result.storage[static_cast<std::size_t>(result.count++)];
       branch.shoulder = shoulder;

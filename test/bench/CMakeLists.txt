@@ -4,14 +4,16 @@
 #   cmake --build <build> --target bench
 #
 # runs every benchmark registered with ds402_benchmark(), prints one table, and
-# writes <build>/bench-results/: one Google Benchmark JSON per program and
-# summary.txt (the table). Extra arguments for every run:
+# writes <build>/bench-results/: one Google Benchmark JSON per program,
+# summary.txt (the table, with the machine and its load) and summary.md (the
+# same as Markdown). Extra arguments for every run:
 #   -DDS402_BENCH_ARGS="--benchmark_min_time=0.1;--benchmark_filter=Ik"
 #
 # A benchmark reports its rate with state.SetItemsProcessed(), and may add the
 # counters the table knows: "success_rate" (0..1) and "target_rate" (items/s
-# the issue asks for; the table then says whether it is met). Any other
-# counters are listed as they are.
+# the issue asks for; the table then says whether it is met), and
+# "<figure>_target_max" for a figure that must stay at or below a bound (a
+# latency, a memory size, a ratio). Any other counters are listed as they are.
 
 find_package(benchmark 1.6 CONFIG)
 if(NOT benchmark_FOUND)
@@ -71,3 +73,10 @@ ds402_benchmark(NAME bench_sdo SOURCES bench_sdo.cpp LIBRARIES ds402::canopen Th
 ds402_benchmark(NAME bench_sync SOURCES bench_sync.cpp LIBRARIES ds402::canopen Threads::Threads)
 ds402_benchmark(NAME bench_sim SOURCES bench_sim.cpp LIBRARIES ds402::drive_emulator ds402::master)
 target_compile_definitions(bench_sim PRIVATE DS402_ROBOT_TOML="${PROJECT_SOURCE_DIR}/examples/robot.toml")
+# the real programs as child processes: emulator memory, GetAbsolutePosition latency (bench_process.hpp)
+ds402_benchmark(NAME bench_processes SOURCES bench_processes.cpp LIBRARIES ds402::canopen ds402::getabspos)
+target_compile_definitions(bench_processes PRIVATE
+  DS402_ROBOT_TOML="${PROJECT_SOURCE_DIR}/examples/robot.toml"
+  DS402_EMULATOR_PATH="$<TARGET_FILE:ds402-drive-emulator>"
+  DS402_MASTER_PATH="$<TARGET_FILE:ds402-master>")
+add_dependencies(bench_processes ds402-drive-emulator ds402-master)

@@ -1,7 +1,8 @@
 #pragma once
 // What the bus, SDO and simulation benchmarks share: the CAN limit they are
 // compared against, derived from the sim: bus's bit-timing model (never typed
-// in), seeded frames with typical stuffing, and a private ipc: hub.
+// in), seeded frames with typical stuffing, a private ipc: hub, and a
+// service on a real-time thread of its own attached to it.
 //
 // The limit. A classic 8-byte data frame with an 11-bit identifier is 111 bits
 // plus stuff bits (SOF..CRC: up to 24 more), IFS included (can_bit_stream.hpp).
@@ -10,24 +11,33 @@
 // its rate beside this limit as a ratio counter ("x_can_best").
 
 #include <benchmark/benchmark.h>
+#include <pthread.h>
+#include <sched.h>
 #include <stdlib.h>
 #include <time.h>
 
 #include <algorithm>
 #include <array>
 #include <canopen/frame.hpp>
+#include <canopen/ipc_bus.hpp>
 #include <canopen/ipc_hub.hpp>
+#include <canopen/realtime_executor.hpp>
 #include <canopen/sim_bus.hpp>
 #include <canopen/sim_executor.hpp>
 #include <spdlog/logger.h>
 #include <chrono>
 #include <cstdint>
+#include <exception>
 #include <filesystem>
+#include <functional>
+#include <future>
 #include <memory>
 #include <random>
 #include <stdexcept>
 #include <string>
 #include <system_error>
+#include <thread>
+#include <utility>
 #include <vector>
 
 namespace bench {
@@ -164,22 +174,112 @@ class TempDir {
   TempDir(const TempDir&) = delete;
   TempDir& operator=(const TempDir&) = delete;
   std::string file(const std::string& name) const { return (path_ / name).string(); }
+  std::string path() const { return path_.string(); }
 
  private:
   std::filesystem::path path_;
 };
 
-/// A hub serving on its own thread in a private folder.
-struct PrivateHub {
-  explicit PrivateHub(std::size_t queue_limit = 4096)
+/// Asks for SCHED_FIFO at `priority` (1..99) for the calling thread, as a
+/// real-time deployment of a 2 ms cycle would; false where it is not
+/// permitted (no CAP_SYS_NICE, RLIMIT_RTPRIO 0). 0 asks for SCHED_OTHER again.
+inline bool set_realtime_priority(int priority) {
+  sched_param param{};
+  param.sched_priority = priority;
+  return ::pthread_setschedparam(::pthread_self(), priority > 0 ? SCHED_FIFO : SCHED_OTHER, &param) == 0;
+}
+
+/// A hub serving on its own thread in a private folder; with rt_priority > 0
+/// that thread asks for SCHED_FIFO at that priority (rt_granted() says
+/// whether it got it).
+class PrivateHub {
+ public:
+  explicit PrivateHub(std::size_t queue_limit = 4096, int rt_priority = 0)
       : hub(canopen::IpcHub::Options{.socket_path = dir.file("bench.sock"), .queue_limit = queue_limit},
             nullptr) {
-    hub.start();
+    if (rt_priority <= 0) {
+      hub.start();
+      return;
+    }
+    std::promise<bool> granted;
+    std::future<bool> answer = granted.get_future();
+    thread_ = std::thread([this, rt_priority, granted = std::move(granted)]() mutable {
+      granted.set_value(set_realtime_priority(rt_priority));
+      hub.run();
+    });
+    rt_granted_ = answer.get();
   }
+  ~PrivateHub() {
+    if (thread_.joinable()) {
+      hub.stop();
+      thread_.join();
+    }
+  }
+  PrivateHub(const PrivateHub&) = delete;
+  PrivateHub& operator=(const PrivateHub&) = delete;
+
   const std::string& path() const { return hub.socket_path(); }
+  bool rt_granted() const { return rt_granted_; }
 
   TempDir dir;
   canopen::IpcHub hub;
+
+ private:
+  std::thread thread_;
+  bool rt_granted_ = false;
+};
+
+/// One end of an ipc: benchmark on a thread of its own: a RealTimeExecutor
+/// and a connection to the hub, made and used on that thread. `setup` runs
+/// there first, builds what the thread serves (engines, a ServiceDriver on
+/// the executor and bus it is given) and returns it as an owner, kept until
+/// run() has ended and destroyed on the thread. The constructor returns once
+/// `setup` has run, and rethrows what it (or the connect) threw.
+class IpcServiceThread {
+ public:
+  using Setup = std::function<std::shared_ptr<void>(canopen::IpcBus& bus, canopen::RealTimeExecutor& executor)>;
+
+  IpcServiceThread(const std::string& hub_path, Setup setup) {
+    std::promise<void> ready;
+    std::future<void> started = ready.get_future();
+    thread_ = std::thread([this, &ready, hub_path, setup = std::move(setup)] {
+      bool announced = false;
+      try {
+        const std::unique_ptr<canopen::IpcBus> bus = canopen::IpcBus::connect(hub_path);
+        const std::shared_ptr<void> served = setup(*bus, executor_);
+        ready.set_value();  // `ready` is not touched after this
+        announced = true;
+        executor_.run();
+      } catch (...) {
+        // Before the announcement the constructor rethrows it; after it the
+        // service is gone and the other end sees timeouts (success < 100 %).
+        if (!announced) {
+          ready.set_exception(std::current_exception());
+        }
+      }
+    });
+    try {
+      started.get();
+    } catch (...) {
+      thread_.join();
+      throw;
+    }
+  }
+  ~IpcServiceThread() { stop(); }
+  IpcServiceThread(const IpcServiceThread&) = delete;
+  IpcServiceThread& operator=(const IpcServiceThread&) = delete;
+
+  /// Stops the executor and joins the thread; what `setup` made is gone then.
+  void stop() {
+    if (thread_.joinable()) {
+      executor_.stop();
+      thread_.join();
+    }
+  }
+
+ private:
+  canopen::RealTimeExecutor executor_;  // made here, used only on thread_ (and stop())
+  std::thread thread_;
 };
 
 }  // namespace bench

@@ -1,12 +1,19 @@
 // ds402_bench_report: merges Google Benchmark JSON results into one table.
 //
-//   ds402_bench_report [--summary FILE] RESULT.json...
+//   ds402_bench_report [--summary FILE] [--markdown FILE] [--note TEXT] RESULT.json...
 //
 // Columns: time per item, rate (items per second), and, where the benchmark
-// sets them, the counters "success_rate" (0..1) and "target_rate" (the rate
-// the project asks for) with whether it is met (the rate reached and, where a
-// success rate is reported, every solve succeeded). Other counters follow as
-// name=value. The table goes to stdout and, with --summary, to FILE.
+// sets them, the counters "success_rate" (0..1) and the targets, with whether
+// each is met:
+//   "target_rate"        a rate the project asks for: met when items/s reaches
+//                        it (and, where a success rate is reported, every solve
+//                        succeeded);
+//   "<figure>_target_max" a bound on the counter <figure> (a latency, a memory
+//                        size, a ratio): met when <figure> is at most the bound.
+// Other counters follow as name=value. Above the table: the machine (CPU
+// model, number of CPUs, load average now) and the --note (the runner passes
+// the load average before the run). The table goes to stdout and, with
+// --summary, to FILE; --markdown writes the same rows as a Markdown table.
 
 #include <fmt/format.h>
 
@@ -14,6 +21,9 @@
 #include <array>
 #include <cstdio>
 #include <fstream>
+#include <map>
+#include <sstream>
+#include <thread>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
@@ -82,33 +92,109 @@ constexpr std::array<std::string_view, 21> kStandardFields = {"name",
                                                               "success_rate",
                                                               "target_rate"};
 
+constexpr std::string_view kTargetMaxSuffix = "_target_max";
+
+bool is_target_max(const std::string& key) {
+  return key.size() > kTargetMaxSuffix.size() && key.ends_with(kTargetMaxSuffix);
+}
+
 bool standard_field(const std::string& key) {
-  return std::find(kStandardFields.begin(), kStandardFields.end(), key) != kStandardFields.end();
+  return std::find(kStandardFields.begin(), kStandardFields.end(), key) != kStandardFields.end() ||
+         is_target_max(key);
+}
+
+std::string first_line_of(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  return line;
+}
+
+/// "Intel(R) Xeon(R) Processor, 2 CPUs, load average 0.52 0.61 0.80 now".
+std::string machine_line() {
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  std::string model = "?";
+  for (std::string line; std::getline(cpuinfo, line);) {
+    if (line.rfind("model name", 0) == 0 && line.find(':') != std::string::npos) {
+      model = line.substr(line.find(':') + 2);
+      break;
+    }
+  }
+  std::istringstream load(first_line_of("/proc/loadavg"));
+  std::string one, five, fifteen;
+  load >> one >> five >> fifteen;
+  return fmt::format("machine: {}, {} CPUs, load average {} {} {} (1, 5, 15 min) at the end",
+                     model, std::thread::hardware_concurrency(), one, five, fifteen);
+}
+
+/// The targets of one run: "items/s >= 5.00 M", "p50_us <= 10", and whether all are met.
+struct Targets {
+  std::string text = "-";
+  std::string met;
+};
+
+Targets targets_of(const Json& run, double rate) {
+  std::vector<std::string> parts;
+  bool all_met = true;
+  if (run.contains("target_rate")) {
+    const double want = run["target_rate"].get<double>();
+    parts.push_back(fmt::format(">= {}/s", si(want)));
+    // "with 100 % success": a rate bought with failed solves does not count.
+    const bool all_succeeded = !run.contains("success_rate") || run["success_rate"].get<double>() >= 1.0;
+    all_met = all_met && rate >= want && all_succeeded;
+  }
+  for (const auto& [key, value] : run.items()) {
+    if (!is_target_max(key) || !value.is_number()) {
+      continue;
+    }
+    const std::string figure = key.substr(0, key.size() - kTargetMaxSuffix.size());
+    const double bound = value.get<double>();
+    parts.push_back(fmt::format("{} <= {:.4g}", figure, bound));
+    all_met = all_met && run.contains(figure) && run[figure].get<double>() <= bound;
+  }
+  Targets t;
+  if (!parts.empty()) {
+    t.text = parts[0];
+    for (std::size_t i = 1; i < parts.size(); ++i) {
+      t.text += ", " + parts[i];
+    }
+    t.met = all_met ? "yes" : "NO";
+  }
+  return t;
 }
 
 }  // namespace
 
 int run(int argc, char** argv) {
   std::string summary_path;
+  std::string note;
+  std::string markdown_path;
   std::vector<std::string> inputs;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--summary" && i + 1 < argc) {
       summary_path = argv[++i];
+    } else if (arg == "--markdown" && i + 1 < argc) {
+      markdown_path = argv[++i];
+    } else if (arg == "--note" && i + 1 < argc) {
+      note = argv[++i];
     } else {
       inputs.push_back(arg);
     }
   }
   if (inputs.empty()) {
-    fmt::print(stderr, "usage: ds402_bench_report [--summary FILE] RESULT.json...\n");
+    fmt::print(stderr, "usage: ds402_bench_report [--summary FILE] [--markdown FILE] [--note TEXT] RESULT.json...\n");
     return 2;
   }
 
   std::string table;
   std::string context;
-  table += fmt::format("{:<52} {:>10} {:>11} {:>8} {:>10} {:>5}  {}\n", "benchmark", "time/item",
-                       "items/s", "success", "target/s", "met", "other counters");
-  table += std::string(110, '-') + "\n";
+  table += fmt::format("{:<52} {:>10} {:>11} {:>8} {:>28} {:>4}  {}\n", "benchmark", "time/item",
+                       "items/s", "success", "target", "met", "other counters");
+  table += std::string(130, '-') + "\n";
+  std::string markdown =
+      "| benchmark | time/item | items/s | success | target | met | other counters |\n"
+      "| --- | --- | --- | --- | --- | --- | --- |\n";
   for (const std::string& input : inputs) {
     std::ifstream in(input);
     Json doc;
@@ -127,6 +213,7 @@ int run(int argc, char** argv) {
       const std::string name = run.value("name", "?");
       if (run.value("error_occurred", false)) {
         table += fmt::format("{:<52} error: {}\n", name, run.value("error_message", ""));
+        markdown += fmt::format("| {} | error: {} | | | | | |\n", name, run.value("error_message", ""));
         continue;
       }
       const double rate = run.value("items_per_second", 0.0);
@@ -137,27 +224,24 @@ int run(int argc, char** argv) {
           run.contains("success_rate")
               ? fmt::format("{:.2f} %", 100.0 * run["success_rate"].get<double>())
               : "-";
-      std::string target = "-";
-      std::string met = "";
-      if (run.contains("target_rate")) {
-        const double want = run["target_rate"].get<double>();
-        target = si(want);
-        // "with 100 % success": a rate bought with failed solves does not count.
-        const bool all_succeeded =
-            !run.contains("success_rate") || run["success_rate"].get<double>() >= 1.0;
-        met = rate >= want && all_succeeded ? "yes" : "NO";
-      }
+      const Targets target = targets_of(run, rate);
       std::string others;
       for (const auto& [key, value] : run.items()) {
         if (!standard_field(key) && value.is_number()) {
           others += fmt::format("{}={:.4g} ", key, value.get<double>());
         }
       }
-      table += fmt::format("{:<52} {:>10} {:>11} {:>8} {:>10} {:>5}  {}\n", name, duration(time),
-                           rate > 0.0 ? si(rate) : "-", success, target, met, others);
+      table += fmt::format("{:<52} {:>10} {:>11} {:>8} {:>28} {:>4}  {}\n", name, duration(time),
+                           rate > 0.0 ? si(rate) : "-", success, target.text, target.met, others);
+      markdown += fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", name, duration(time),
+                              rate > 0.0 ? si(rate) : "-", success, target.text, target.met, others);
     }
   }
-  const std::string text = context + table;
+  std::string text = context + machine_line() + "\n";
+  if (!note.empty()) {
+    text += note + "\n";
+  }
+  text += table;
   fmt::print("{}", text);
   if (!summary_path.empty()) {
     std::ofstream out(summary_path);
@@ -167,6 +251,19 @@ int run(int argc, char** argv) {
       return 1;
     }
     fmt::print("(written to {})\n", summary_path);
+  }
+  if (!markdown_path.empty()) {
+    std::ofstream out(markdown_path);
+    out << context << "\n" << machine_line() << "\n\n";
+    if (!note.empty()) {
+      out << note << "\n\n";
+    }
+    out << markdown;
+    if (!out) {
+      fmt::print(stderr, "ds402_bench_report: cannot write {}\n", markdown_path);
+      return 1;
+    }
+    fmt::print("(and as Markdown to {})\n", markdown_path);
   }
   return 0;
 }

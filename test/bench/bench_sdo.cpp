@@ -27,12 +27,9 @@
 #include <canopen/sim_executor.hpp>
 #include <chrono>
 #include <cstdint>
-#include <exception>
-#include <future>
 #include <map>
 #include <memory>
 #include <random>
-#include <thread>
 #include <vector>
 
 #include "bench_can.hpp"
@@ -226,54 +223,23 @@ void bm_sdo_sim(benchmark::State& state, Transfer t) {
 
 // ---- ipc: ---------------------------------------------------------------------
 
-/// The SDO server on a thread of its own: its hub connection, dictionary and
-/// driver are made and used on that thread, which runs the executor.
-class IpcServerThread {
- public:
-  explicit IpcServerThread(const std::string& hub_path) {
-    std::promise<void> ready;
-    std::future<void> started = ready.get_future();
-    thread_ = std::thread([this, &ready, hub_path] {
-      bool announced = false;
-      try {
-        const std::unique_ptr<canopen::IpcBus> bus = canopen::IpcBus::connect(hub_path);
-        const std::unique_ptr<canopen::ObjectDictionary> dictionary = make_dictionary();
-        canopen::SdoServer server(*dictionary, kNode, bench::silent_logger());
-        canopen::ServiceDriver driver(executor_, *bus, nullptr);
-        driver.add(server);
-        ready.set_value();  // `ready` is not touched after this
-        announced = true;
-        executor_.run();
-      } catch (...) {
-        // Before the announcement the constructor rethrows it; after it the
-        // server is gone and the client's transfers time out (success < 100 %).
-        if (!announced) {
-          ready.set_exception(std::current_exception());
-        }
-      }
-    });
-    try {
-      started.get();
-    } catch (...) {
-      thread_.join();
-      throw;
-    }
-  }
-  ~IpcServerThread() {
-    executor_.stop();
-    thread_.join();
-  }
-  IpcServerThread(const IpcServerThread&) = delete;
-  IpcServerThread& operator=(const IpcServerThread&) = delete;
-
- private:
-  canopen::RealTimeExecutor executor_;  // made here, used only on thread_ (and stop())
-  std::thread thread_;
+/// The SDO server and its dictionary, on an IpcServiceThread.
+struct IpcServer {
+  std::unique_ptr<canopen::ObjectDictionary> dictionary = make_dictionary();
+  canopen::SdoServer server{*dictionary, kNode, bench::silent_logger()};
+  std::unique_ptr<canopen::ServiceDriver> driver;  // last: it goes first
 };
+
+std::shared_ptr<void> serve_sdo(canopen::IpcBus& bus, canopen::RealTimeExecutor& executor) {
+  auto served = std::make_shared<IpcServer>();
+  served->driver = std::make_unique<canopen::ServiceDriver>(executor, bus, nullptr);
+  served->driver->add(served->server);
+  return served;
+}
 
 void bm_sdo_ipc(benchmark::State& state, Transfer t) {
   bench::PrivateHub hub;
-  IpcServerThread server(hub.path());
+  bench::IpcServiceThread server(hub.path(), serve_sdo);
   // The client, on the benchmark's thread.
   canopen::RealTimeExecutor executor;
   const std::unique_ptr<canopen::IpcBus> bus = canopen::IpcBus::connect(hub.path());

@@ -13,9 +13,18 @@
 // bus_load, frames_per_sim_s and events_per_sim_s: the work one simulated
 // second of homing holds (bus frames; SimExecutor events: control cycles,
 // frame deliveries, timers).
+//
+// bm_home_all_vs_slowest_axis_sim: how much home-all (all axes in one group,
+// the paper's F8) costs over homing the slowest axis alone, on virtual time
+// (so the figure is exact and independent of the machine): each axis homed
+// alone on a fresh robot (single_max_s: the slowest of them), then home-all on
+// another fresh robot (home_all_s), each timed from the request to its report.
+// ratio = home_all_s / single_max_s, target <= 1.1 (benchmarks issue): the
+// axes share the bus, and the master's SDO set-up of each axis is serial.
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <canopen/bus.hpp>
 #include <canopen/sim_bus.hpp>
 #include <canopen/sim_executor.hpp>
@@ -40,11 +49,18 @@ using namespace std::chrono_literals;
 constexpr double kTarget = 1000.0;  // simulated seconds per wall second
 const std::vector<std::uint8_t> kNodes = {1, 2, 3, 4, 5};
 
+emulator::EmulatedDriveOptions drive_options(canopen::Duration min_wake_interval) {
+  emulator::EmulatedDriveOptions options;
+  options.seed = bench::kSeed;
+  options.min_wake_interval = min_wake_interval;
+  return options;
+}
+
 /// A powered, brought-up robot with its master on one sim: bus.
 struct World {
   World(const emulator::RobotSetup& setup, canopen::Duration min_wake_interval)
       : robot(setup, kNodes, executor, [this](std::uint8_t) { return bus.attach(); }, nullptr,
-              emulator::EmulatedDriveOptions{.seed = bench::kSeed, .min_wake_interval = min_wake_interval}),
+              drive_options(min_wake_interval)),
         master_bus(bus.attach("sim0")),
         master(executor, *master_bus, setup.settings, master::MasterOptions{}, bench::silent_logger()) {
     robot.power_on();
@@ -118,8 +134,58 @@ void bm_home_all_five_axes_sim(benchmark::State& state) {
   state.counters["success_rate"] = axes > 0 ? static_cast<double>(homed) / static_cast<double>(axes) : 0.0;
 }
 
+bool complete(const master::AxisHomeReport& r) { return r.complete; }
+bool complete(const master::HomeAllReport& r) { return r.complete(); }
+
+/// Virtual seconds from `start(done)` to its report, on a fresh robot;
+/// `homed` says whether it reported every axis homed.
+template <class Report, class Start>
+double timed_on_fresh_world(const emulator::RobotSetup& setup, Start start, bool& homed) {
+  World world(setup, canopen::Duration{0});
+  const canopen::TimePoint begin = world.executor.now();
+  std::optional<Report> report;
+  start(world.master, [&](const Report& r) { report = r; });
+  world.executor.run_until([&] { return report.has_value(); }, begin + 600s);
+  homed = report.has_value() && complete(*report);
+  return std::chrono::duration<double>(world.executor.now() - begin).count();
+}
+
+void bm_home_all_vs_slowest_axis_sim(benchmark::State& state) {
+  const emulator::RobotSetup setup = emulator::load_robot_setup(DS402_ROBOT_TOML);
+  const std::vector<std::vector<std::uint8_t>> together = {kNodes};
+  double single_max = 0.0;
+  double home_all = 0.0;
+  std::uint64_t homed = 0;
+  std::uint64_t tried = 0;
+  for (auto _ : state) {
+    for (const std::uint8_t node : kNodes) {
+      bool done = false;
+      const double s = timed_on_fresh_world<master::AxisHomeReport>(
+          setup, [node](master::Master& m, auto report) {
+            master::HomeRequest request;
+            request.node = node;
+            m.home(request, report);
+          }, done);
+      single_max = std::max(single_max, s);
+      homed += done ? 1 : 0;
+      ++tried;
+    }
+    bool done = false;
+    home_all = timed_on_fresh_world<master::HomeAllReport>(
+        setup, [&](master::Master& m, auto report) { m.home_all(together, std::nullopt, report); }, done);
+    homed += done ? 1 : 0;
+    ++tried;
+  }
+  state.counters["single_max_s"] = single_max;
+  state.counters["home_all_s"] = home_all;
+  state.counters["ratio"] = single_max > 0.0 ? home_all / single_max : 0.0;
+  state.counters["ratio_target_max"] = 1.1;
+  state.counters["success_rate"] = static_cast<double>(homed) / static_cast<double>(tried);
+}
+
 }  // namespace
 
 // min_wake_ms 0: every control cycle is an event (exact PDO timing, the
 // tests' setting); 10: the drives wake every 10 ms and run the cycles due.
 BENCHMARK(bm_home_all_five_axes_sim)->ArgName("min_wake_ms")->Arg(0)->Arg(10)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(bm_home_all_vs_slowest_axis_sim)->Iterations(1)->UseRealTime()->Unit(benchmark::kMillisecond);

@@ -10,7 +10,9 @@
 // one-way delay from send to arrival, so the table shows how much of the
 // jitter is the producer's timer wake-up and how much the transport and the
 // consumer's wake-up. Real time: the machine's load shows directly in these
-// numbers (no real-time priority is asked for).
+// numbers. rt:0 asks for no real-time priority (as the programs run); rt:1
+// runs the producer, the hub and the consumer at SCHED_FIFO 50 (skipped where
+// that is not permitted), which is how a 2 ms cycle is deployed.
 //
 // bm_cycle_2ms_five_axes_sim: the bus load a 2 ms cycle of five axes needs at
 // 1 Mbit/s: per SYNC one RPDO2 to each axis (controlword + target position,
@@ -37,11 +39,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <exception>
-#include <future>
 #include <memory>
 #include <random>
-#include <thread>
 #include <vector>
 
 #include "bench_can.hpp"
@@ -60,6 +59,7 @@ constexpr double kP99TargetUs = 100.0;
 constexpr std::uint8_t kAxes = 5;
 constexpr std::size_t kPdoBytes = 6;  // RPDO2 / TPDO2 of the default PDO set
 constexpr int kCyclesPerIteration = 500;  // one simulated second
+constexpr int kRtPriority = 50;           // SCHED_FIFO, as a cyclic task would run
 
 double us(Duration d) { return std::chrono::duration<double, std::micro>(d).count(); }
 
@@ -93,60 +93,29 @@ Jitter jitter_of(const std::vector<TimePoint>& times) {
 
 // ---- SYNC jitter over ipc: -----------------------------------------------------
 
-/// The SYNC producer on a thread and RealTimeExecutor of its own; the times
-/// it sent SYNCs are read once it has stopped.
-class SyncProducerThread {
- public:
-  explicit SyncProducerThread(const std::string& hub_path) {
-    sent_.reserve(4096);
-    std::promise<void> ready;
-    std::future<void> started = ready.get_future();
-    thread_ = std::thread([this, &ready, hub_path] {
-      bool announced = false;
-      try {
-        const std::unique_ptr<canopen::IpcBus> bus = canopen::IpcBus::connect(hub_path);
-        canopen::SyncProducer producer(kCobIdSyncProducer, kPeriodUs, 0, bench::silent_logger());
-        producer.on_sync([this](const canopen::SyncEvent& sync) { sent_.push_back(sync.time); });
-        canopen::ServiceDriver driver(executor_, *bus, nullptr);
-        producer.set_active(true, executor_.now());
-        driver.add(producer);
-        ready.set_value();  // `ready` is not touched after this
-        announced = true;
-        executor_.run();
-      } catch (...) {
-        if (!announced) {
-          ready.set_exception(std::current_exception());
-        }
-      }
-    });
-    try {
-      started.get();
-    } catch (...) {
-      thread_.join();
-      throw;
-    }
-  }
-  ~SyncProducerThread() { stop(); }
-  SyncProducerThread(const SyncProducerThread&) = delete;
-  SyncProducerThread& operator=(const SyncProducerThread&) = delete;
-
-  /// Stops the producer; then sent() may be read.
-  void stop() {
-    if (thread_.joinable()) {
-      executor_.stop();
-      thread_.join();
-    }
-  }
-  const std::vector<TimePoint>& sent() const { return sent_; }
-
- private:
-  canopen::RealTimeExecutor executor_;  // made here, used only on thread_ (and stop())
-  std::vector<TimePoint> sent_;
-  std::thread thread_;
+/// The SYNC producer, on an IpcServiceThread: the times it sent SYNCs go to
+/// `sent`, to be read once the thread has stopped.
+struct IpcProducer {
+  canopen::SyncProducer producer{kCobIdSyncProducer, kPeriodUs, 0, bench::silent_logger()};
+  std::unique_ptr<canopen::ServiceDriver> driver;  // last: it goes first
 };
 
+bench::IpcServiceThread::Setup produce_sync(std::vector<TimePoint>& sent, int rt_priority, bool& rt_granted) {
+  return [&sent, rt_priority, &rt_granted](canopen::IpcBus& bus, canopen::RealTimeExecutor& executor) {
+    rt_granted = rt_priority > 0 && bench::set_realtime_priority(rt_priority);
+    auto served = std::make_shared<IpcProducer>();
+    served->producer.on_sync([&sent](const canopen::SyncEvent& sync) { sent.push_back(sync.time); });
+    served->driver = std::make_unique<canopen::ServiceDriver>(executor, bus, nullptr);
+    served->producer.set_active(true, executor.now());
+    served->driver->add(served->producer);
+    return std::shared_ptr<void>(served);
+  };
+}
+
 void bm_sync_jitter_ipc_2ms(benchmark::State& state) {
-  bench::PrivateHub hub;
+  const int rt_priority = state.range(0) != 0 ? kRtPriority : 0;
+  bench::PrivateHub hub(4096, rt_priority);
+  const bool consumer_rt = rt_priority > 0 && bench::set_realtime_priority(rt_priority);
   canopen::RealTimeExecutor executor;
   const std::unique_ptr<canopen::IpcBus> bus = canopen::IpcBus::connect(hub.path());
   std::vector<TimePoint> arrivals;
@@ -156,15 +125,25 @@ void bm_sync_jitter_ipc_2ms(benchmark::State& state) {
       arrivals.push_back(executor.now());
     }
   });
-  SyncProducerThread producer(hub.path());
+  std::vector<TimePoint> sent_times;
+  sent_times.reserve(4096);
+  bool producer_rt = false;
+  bench::IpcServiceThread producer(hub.path(), produce_sync(sent_times, rt_priority, producer_rt));
   for (auto _ : state) {
     executor.run_for(kJitterRun);
   }
   producer.stop();
   executor.unwatch(*bus);
+  if (consumer_rt) {
+    bench::set_realtime_priority(0);
+  }
+  if (rt_priority > 0 && !(consumer_rt && producer_rt && hub.rt_granted())) {
+    state.SkipWithError("skipped: SCHED_FIFO is not permitted here (needs CAP_SYS_NICE or RLIMIT_RTPRIO)");
+    return;
+  }
 
   const Jitter consumer = jitter_of(arrivals);
-  const Jitter sent = jitter_of(producer.sent());
+  const Jitter sent = jitter_of(sent_times);
   state.SetItemsProcessed(static_cast<std::int64_t>(arrivals.size()));
   state.counters["p50_us"] = consumer.p50;
   state.counters["p99_us"] = consumer.p99;
@@ -177,8 +156,8 @@ void bm_sync_jitter_ipc_2ms(benchmark::State& state) {
   // read the same steady clock. SYNC n pairs with arrival n (the consumer
   // listens before the producer starts, and the hub dropped nothing).
   std::vector<double> latencies;
-  for (std::size_t i = 0; i < std::min(arrivals.size(), producer.sent().size()); ++i) {
-    latencies.push_back(us(arrivals[i] - producer.sent()[i]));
+  for (std::size_t i = 0; i < std::min(arrivals.size(), sent_times.size()); ++i) {
+    latencies.push_back(us(arrivals[i] - sent_times[i]));
   }
   std::sort(latencies.begin(), latencies.end());
   if (!latencies.empty()) {
@@ -186,7 +165,7 @@ void bm_sync_jitter_ipc_2ms(benchmark::State& state) {
     state.counters["latency_p99_us"] = latencies[latencies.size() * 99 / 100];
   }
   state.counters["hub_dropped"] = static_cast<double>(hub.hub.stats().dropped);
-  state.counters["syncs_sent"] = static_cast<double>(producer.sent().size());
+  state.counters["syncs_sent"] = static_cast<double>(sent_times.size());
   state.counters["syncs_heard"] = static_cast<double>(arrivals.size());
 }
 
@@ -318,5 +297,7 @@ void bm_cycle_2ms_five_axes_sim(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(bm_sync_jitter_ipc_2ms)->Iterations(1)->UseRealTime()->Unit(benchmark::kMillisecond);
+// rt 0: as the programs run (SCHED_OTHER); 1: producer, hub and consumer
+// threads at SCHED_FIFO 50, as a real-time deployment of the cycle would run.
+BENCHMARK(bm_sync_jitter_ipc_2ms)->ArgName("rt")->Arg(0)->Arg(1)->Iterations(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(bm_cycle_2ms_five_axes_sim)->UseRealTime();

@@ -5,7 +5,8 @@
 // Topology, the same on every transport: N talkers (1 or 6) and one listener
 // (a candump), all endpoints of one bus, driven round-robin by the benchmark's
 // thread: each round every talker offers a burst of frames, then every
-// endpoint reads what it has (ipc: with IpcBus::receive_many). On ipc: the
+// endpoint reads what it has (ipc: with IpcBus::receive_many; a talker's
+// burst in one send() per frame, or batched: in one sendmmsg). On ipc: the
 // talkers keep at most kWindow frames in flight (offered, not yet heard by the
 // listener), so the rate is what the hub carries without loss. Counted:
 //   items/s        frames the listener received: the bus's frame rate;
@@ -67,10 +68,15 @@ void report(benchmark::State& state, const Tally& t, const bench::CpuMeter& mete
                               bench::can_limit().best_frames_per_s());
 }
 
-// One round: each talker offers kBurst frames.
+// One round: each talker offers kBurst frames; `before_burst` / `after_burst`
+// (if given) run around each talker's burst.
 void offer(std::span<const std::unique_ptr<canopen::Bus>> talkers, const std::vector<canopen::Frame>& frames,
-           std::size_t& next, Tally& t) {
+           std::size_t& next, Tally& t, void (*before_burst)(canopen::Bus&) = nullptr,
+           void (*after_burst)(canopen::Bus&) = nullptr) {
   for (std::size_t i = 0; i < talkers.size(); ++i) {
+    if (before_burst != nullptr) {
+      before_burst(*talkers[i]);
+    }
     for (std::size_t k = 0; k < kBurst; ++k) {
       canopen::Frame f = frames[next];
       next = (next + 1) % frames.size();
@@ -82,6 +88,22 @@ void offer(std::span<const std::unique_ptr<canopen::Bus>> talkers, const std::ve
         ++t.offered;
       }
     }
+    if (after_burst != nullptr) {
+      after_burst(*talkers[i]);
+    }
+  }
+}
+
+// Every endpoint reads what it has, one receive() at a time.
+void receive_all(std::span<const std::unique_ptr<canopen::Bus>> talkers, canopen::Bus& listener, Tally& t) {
+  for (const auto& talker : talkers) {
+    while (talker->receive()) {
+      ++t.fanout;
+    }
+  }
+  while (listener.receive()) {
+    ++t.heard;
+    ++t.fanout;
   }
 }
 
@@ -105,15 +127,7 @@ void bm_sim_frames(benchmark::State& state) {
   for (auto _ : state) {
     offer(talkers, frames, next, t);
     executor.run_all(canopen::TimePoint::max());  // until the last frame is delivered
-    for (const auto& talker : talkers) {
-      while (talker->receive()) {
-        ++t.fanout;
-      }
-    }
-    while (listener->receive()) {
-      ++t.heard;
-      ++t.fanout;
-    }
+    receive_all(talkers, *listener, t);
   }
   meter.stop();
   report(state, t, meter);
@@ -124,8 +138,15 @@ void bm_sim_frames(benchmark::State& state) {
 
 // ---- ipc: ---------------------------------------------------------------------
 
+// batched 1: each talker's burst goes out in one sendmmsg (IpcBus::hold /
+// release), as the RealTimeExecutor sends what an engine emits in one turn;
+// 0: one send() system call per frame.
+void hold(canopen::Bus& bus) { static_cast<canopen::IpcBus&>(bus).hold(); }
+void release(canopen::Bus& bus) { static_cast<canopen::IpcBus&>(bus).release(); }
+
 void bm_ipc_frames(benchmark::State& state) {
   const auto talker_count = static_cast<std::size_t>(state.range(0));
+  const bool batched = state.range(1) != 0;
   bench::PrivateHub hub;
   std::vector<std::unique_ptr<canopen::Bus>> talkers;
   std::vector<canopen::IpcBus*> readers;  // talkers and listener: everyone reads
@@ -141,6 +162,7 @@ void bm_ipc_frames(benchmark::State& state) {
   std::size_t next = 0;
   Tally t;
   const std::uint64_t dropped_before = hub.hub.stats().dropped;
+  std::uint64_t batch_dropped = 0;
   bench::CpuMeter meter;
   meter.start();
   for (auto _ : state) {
@@ -148,7 +170,19 @@ void bm_ipc_frames(benchmark::State& state) {
     // figure is what the hub carries without loss; while the window is full
     // the thread waits in poll() and leaves the CPU to the hub.
     if (t.offered - t.heard + talker_count * kBurst <= kWindow) {
-      offer(talkers, frames, next, t);
+      if (batched) {
+        offer(talkers, frames, next, t, hold, release);
+        // What the socket refused at release() is counted by the bus, not returned.
+        std::uint64_t dropped = 0;
+        for (const auto& talker : talkers) {
+          dropped += talker->counters().tx_dropped;
+        }
+        t.refused += dropped - batch_dropped;
+        t.offered -= dropped - batch_dropped;
+        batch_dropped = dropped;
+      } else {
+        offer(talkers, frames, next, t);
+      }
     } else {
       pollfd p{listener->fd(), POLLIN, 0};
       ::poll(&p, 1, 10);
@@ -197,15 +231,7 @@ void bm_socketcan_frames(benchmark::State& state) {
   meter.start();
   for (auto _ : state) {
     offer(talkers, frames, next, t);
-    for (const auto& talker : talkers) {
-      while (talker->receive()) {
-        ++t.fanout;
-      }
-    }
-    while (listener->receive()) {
-      ++t.heard;
-      ++t.fanout;
-    }
+    receive_all(talkers, *listener, t);
   }
   meter.stop();
   report(state, t, meter);
@@ -214,5 +240,5 @@ void bm_socketcan_frames(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(bm_sim_frames)->ArgName("clients")->Arg(1)->Arg(6)->UseRealTime();
-BENCHMARK(bm_ipc_frames)->ArgName("clients")->Arg(1)->Arg(6)->UseRealTime();
+BENCHMARK(bm_ipc_frames)->ArgNames({"clients", "batched"})->Args({1, 0})->Args({6, 0})->Args({1, 1})->Args({6, 1})->UseRealTime();
 BENCHMARK(bm_socketcan_frames)->ArgName("clients")->Arg(1)->Arg(6)->UseRealTime();

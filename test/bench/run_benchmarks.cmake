@@ -1,5 +1,6 @@
 # Runs the benchmark programs quietly, each writing its JSON into OUTPUT_DIR,
-# then prints the merged table (ds402_bench_report), also kept as summary.txt.
+# then prints the merged table (ds402_bench_report), also kept as summary.txt
+# and, as a Markdown table, summary.md.
 # Called by the bench target (test/bench/CMakeLists.txt) with:
 #   PROGRAMS    benchmark executables, '|'-separated
 #   EXTRA_ARGS  arguments for every program, '|'-separated (may be empty)
@@ -13,6 +14,14 @@ file(MAKE_DIRECTORY "${OUTPUT_DIR}")
 
 if(NOT BUILD_TYPE MATCHES "^(Release|RelWithDebInfo|MinSizeRel)$")
   message(WARNING "CMAKE_BUILD_TYPE is '${BUILD_TYPE}': benchmark numbers of an unoptimized build mean little")
+endif()
+
+# The machine's load before the run: the table prints it beside the load at the end.
+set(note "")
+if(EXISTS /proc/loadavg)
+  file(READ /proc/loadavg loadavg)
+  string(REGEX MATCH "^[^ ]+ [^ ]+ [^ ]+" loadavg "${loadavg}")
+  set(note "load average ${loadavg} (1, 5, 15 min) at the start")
 endif()
 
 set(results "")
@@ -35,7 +44,9 @@ foreach(program IN LISTS programs)
 endforeach()
 
 if(results)
-  execute_process(COMMAND "${REPORT}" "--summary" "${OUTPUT_DIR}/summary.txt" ${results} RESULT_VARIABLE status)
+  execute_process(COMMAND "${REPORT}" "--summary" "${OUTPUT_DIR}/summary.txt" "--markdown" "${OUTPUT_DIR}/summary.md"
+      "--note" "${note}" ${results}
+    RESULT_VARIABLE status)
   if(NOT status EQUAL 0)
     message(FATAL_ERROR "ds402_bench_report failed (${status})")
   endif()

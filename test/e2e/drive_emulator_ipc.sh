@@ -17,36 +17,8 @@ set -u
 emulator=${1:?usage: drive_emulator_ipc.sh EMULATOR DS402-CAN ROBOT.TOML}
 can=${2:?usage: drive_emulator_ipc.sh EMULATOR DS402-CAN ROBOT.TOML}
 config=${3:?usage: drive_emulator_ipc.sh EMULATOR DS402-CAN ROBOT.TOML}
-work=$(mktemp -d)
-export DS402_IPC_DIR=$work
+. "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 log=$work/dump.log
-pids=()
-
-cleanup() {
-  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
-  wait 2>/dev/null
-  rm -rf "$work"
-}
-trap cleanup EXIT
-
-fail() {
-  echo "FAIL: $*" >&2
-  for f in "$work"/*.out "$work"/*.err "$work"/*.log; do
-    [ -f "$f" ] && { echo "--- $(basename "$f")" >&2; tail -n 60 "$f" >&2; }
-  done
-  exit 1
-}
-
-# wait_for SECONDS DESCRIPTION COMMAND...: polls COMMAND until it succeeds.
-wait_for() {
-  local limit=$1 what=$2
-  shift 2
-  local deadline=$((SECONDS + limit))
-  until "$@"; do
-    [ "$SECONDS" -ge "$deadline" ] && fail "timed out after ${limit}s waiting for $what"
-    sleep 0.02
-  done
-}
 
 count() { [ "$(grep -Ec "$1" "$log")" -ge "$2" ]; }
 

@@ -12,35 +12,8 @@
 set -u
 
 tool=${1:?usage: ipc_dump_send.sh /path/to/ds402-can}
-work=$(mktemp -d)
-export DS402_IPC_DIR=$work
-pids=()
-
-cleanup() {
-  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
-  wait 2>/dev/null
-  rm -rf "$work"
-}
-trap cleanup EXIT
-
-fail() {
-  echo "FAIL: $*" >&2
-  for f in "$work"/*.out "$work"/*.err "$work"/*.log "$work"/*.txt; do
-    [ -f "$f" ] && { echo "--- $(basename "$f")" >&2; cat "$f" >&2; }
-  done
-  exit 1
-}
-
-# wait_for SECONDS DESCRIPTION COMMAND...: polls COMMAND until it succeeds.
-wait_for() {
-  local limit=$1 what=$2
-  shift 2
-  local deadline=$((SECONDS + limit))
-  until "$@"; do
-    [ "$SECONDS" -ge "$deadline" ] && fail "timed out after ${limit}s waiting for $what"
-    sleep 0.02
-  done
-}
+fail_files="*.out *.err *.log *.txt"
+. "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 lines() { [ -f "$2" ] && [ "$(wc -l < "$2")" -ge "$1" ]; }
 

@@ -15,35 +15,8 @@ emulator=${2:?missing ds402-drive-emulator}
 config=${3:?missing robot.toml}
 client=${4:-}
 library=${5:-}
-work=$(mktemp -d)
-export DS402_IPC_DIR=$work
-pids=()
-
-cleanup() {
-  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
-  wait 2>/dev/null
-  rm -rf "$work"
-}
-trap cleanup EXIT
-
-fail() {
-  echo "FAIL: $*" >&2
-  for f in "$work"/*.out "$work"/*.err "$work"/*.json; do
-    [ -f "$f" ] && { echo "--- $(basename "$f")" >&2; cat "$f" >&2; }
-  done
-  exit 1
-}
-
-# wait_for SECONDS DESCRIPTION COMMAND...: polls COMMAND until it succeeds.
-wait_for() {
-  local limit=$1 what=$2
-  shift 2
-  local deadline=$((SECONDS + limit))
-  until "$@"; do
-    [ "$SECONDS" -ge "$deadline" ] && fail "timed out after ${limit}s waiting for $what"
-    sleep 0.02
-  done
-}
+fail_files="*.out *.err *.json"
+. "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 json_true() { jq -e "$1" "$2" > /dev/null || fail "$2: expected $1"; }
 

@@ -8,6 +8,8 @@
 // to drop because this client read too slowly are counted by the hub
 // (IpcHub::stats() and its log), not here: the wire carries frames only.
 
+#include <array>
+#include <cstdint>
 #include <memory>
 #include <span>
 #include <string>
@@ -31,8 +33,22 @@ class IpcBus final : public Bus {
   /// Writes one packet, never blocking. InvalidFrame for a frame that is not
   /// valid(); TxQueueFull (tx_dropped counted) when the socket's send buffer is
   /// full, i.e. the hub is behind: wait for fd() to poll writable and retry;
-  /// Disconnected once the hub has gone.
+  /// Disconnected once the hub has gone. While held (hold()), the frame is
+  /// queued instead and only InvalidFrame and Disconnected are returned.
   std::error_code send(const Frame& frame) override;
+
+  /// Send batching, for the executor that runs this bus's engines (the
+  /// RealTimeExecutor holds every ipc: bus it watches for one turn of its
+  /// loop, the callbacks between two waits): until release(), send() queues the
+  /// frames, and release() writes them with one sendmmsg() per kSendBatch, in
+  /// order. A burst an engine emits at once (an SDO block, a SYNC's TPDOs)
+  /// then reaches the hub, and through it the other clients, as one batch
+  /// rather than one wakeup per frame. Frames the socket refuses at release()
+  /// are counted in tx_dropped, as send() would have refused them. A full
+  /// queue (kSendBatch frames) is written at once, still held.
+  void hold() noexcept { held_ = true; }
+  void release();
+  static constexpr std::size_t kSendBatch = 64;
 
   /// The next frame that passes the filters, timestamped with CLOCK_REALTIME
   /// at the moment it was read. nullopt when none is waiting, or when the hub
@@ -71,6 +87,7 @@ class IpcBus final : public Bus {
   /// Classifies one packet: true when it is a frame receive() should return.
   bool accept_packet(std::span<const std::uint8_t> packet, Frame& frame);
   void fail(std::error_code error);
+  void write_queued();
 
   int fd_ = -1;
   std::string path_;
@@ -78,6 +95,10 @@ class IpcBus final : public Bus {
   bool error_frames_ = false;
   std::error_code error_;
   BusCounters counters_;
+  bool held_ = false;
+  std::size_t queued_ = 0;
+  std::array<std::array<std::uint8_t, 72>, kSendBatch> queue_{};  // struct canfd_frame each
+  std::array<std::uint8_t, kSendBatch> queued_size_{};
 };
 
 }  // namespace canopen
