@@ -36,6 +36,7 @@ struct SdoClient::Impl {
     Callback done;
     Duration timeout{};
     bool block = false;
+    unsigned retries = 0;
   };
 
   Impl(std::uint8_t node, std::shared_ptr<spdlog::logger> l, SdoClientConfig c)
@@ -63,7 +64,11 @@ struct SdoClient::Impl {
   std::uint8_t sub = 0;
   Callback done;
   Duration timeout{};
-  std::vector<std::uint8_t> tx;      // download data
+  bool is_upload = true;  // what the transfer is, to issue it again after a time-out
+  bool is_block = false;
+  unsigned retries_left = 0;
+  unsigned attempts = 1;
+  std::vector<std::uint8_t> tx;      // download data (kept unchanged: a retry sends it again)
   std::vector<std::uint8_t> rx;      // upload data being received
   std::vector<std::uint8_t> result;  // upload data handed to the callback
   std::size_t offset = 0;
@@ -92,6 +97,8 @@ struct SdoClient::Impl {
     sub = s;
     done = std::move(cb);
     timeout = t;
+    is_upload = upload;
+    is_block = block;
     progress();
     sub_block_deadline = kNever;
     if (upload) {
@@ -138,7 +145,22 @@ struct SdoClient::Impl {
     Request r = std::move(queue.front());
     queue.pop_front();
     tx = std::move(r.data);
+    retries_left = r.retries;
+    attempts = 1;
     begin(r.upload, r.index, r.sub, std::move(r.done), r.timeout, r.block);
+  }
+
+  /// No progress within the time-out: abort (CiA 301), then issue the whole
+  /// transfer again while retries are left (the header says which are safe).
+  void on_timeout() {
+    if (retries_left == 0) return fail(SdoAbort::Timeout);
+    send(sdo::abort_frame(request_id, index, sub, SdoAbort::Timeout));
+    --retries_left;
+    ++attempts;
+    ++counters.retries;
+    log->debug("SDO client node {}: 0x{:04X}:{:02X} timed out; attempt {} ({} left)", node_id, index, sub,
+               attempts, retries_left);
+    begin(is_upload, index, sub, std::move(done), timeout, is_block);
   }
 
   /// Ends the transfer and calls its callback; then starts the next request.
@@ -151,6 +173,7 @@ struct SdoClient::Impl {
     r.index = index;
     r.sub_index = sub;
     r.remote = remote;
+    r.attempts = attempts;
     if (code == SdoAbort::None) {
       ++counters.completed;
       std::swap(rx, result);  // the callback may start another upload into rx
@@ -159,13 +182,27 @@ struct SdoClient::Impl {
       ++counters.failed;
       if (code == SdoAbort::Timeout && !remote) ++counters.timeouts;
       r.error = make_error_code(code);
-      log->debug("SDO client node {}: 0x{:04X}:{:02X} failed: {}{}", node_id, index, sub, r.error.message(),
-                 remote ? " (from the server)" : "");
+      log->debug("SDO client node {}: 0x{:04X}:{:02X} failed: {}{}{}", node_id, index, sub, r.error.message(),
+                 remote ? " (from the server)" : "",
+                 attempts > 1 ? fmt::format(" after {} attempts", attempts) : std::string());
     }
     Callback cb = std::move(done);
     done = nullptr;
     if (cb) cb(r);
     if (next) start_next();
+  }
+
+  /// Not the answer to the initiate. On a first attempt a protocol error; after
+  /// a retry most likely a frame of the earlier attempt still on its way (a
+  /// block acknowledgement the server's stall timer sent, a late segment
+  /// response), so it is ignored until the server answers the new initiate.
+  void unexpected_initiate_answer() {
+    if (attempts > 1) {
+      log->debug("SDO client node {}: 0x{:04X}:{:02X} attempt {}: ignored a frame of an earlier attempt", node_id,
+                 index, sub, attempts);
+      return;
+    }
+    fail(SdoAbort::InvalidCommand);
   }
 
   /// A protocol error seen here: tell the server, then fail the request.
@@ -204,7 +241,7 @@ struct SdoClient::Impl {
 
   void on_initiate_upload(const Frame& f) {
     const std::uint8_t b0 = f.data[0];
-    if (scs_of(f) != sdo::Scs::InitiateUpload) return fail(SdoAbort::InvalidCommand);
+    if (scs_of(f) != sdo::Scs::InitiateUpload) return unexpected_initiate_answer();
     if (!same_object(f)) return;  // a late answer to an earlier request
     if ((b0 & sdo::kExpedited) != 0) {
       const std::size_t size =
@@ -255,7 +292,7 @@ struct SdoClient::Impl {
   }
 
   void on_initiate_download(const Frame& f) {
-    if (scs_of(f) != sdo::Scs::InitiateDownload) return fail(SdoAbort::InvalidCommand);
+    if (scs_of(f) != sdo::Scs::InitiateDownload) return unexpected_initiate_answer();
     if (!same_object(f)) return;
     if (expedited) return complete(SdoAbort::None, false);
     offset = 0;
@@ -293,7 +330,7 @@ struct SdoClient::Impl {
   void on_block_download_initiate(const Frame& f) {
     const std::uint8_t b0 = f.data[0];
     if (scs_of(f) != sdo::Scs::BlockDownload || sdo::block_cs_of(b0) != sdo::BlockCs::Initiate) {
-      return fail(SdoAbort::InvalidCommand);
+      return unexpected_initiate_answer();
     }
     if (!same_object(f)) return;
     crc = (b0 & sdo::kBlockCrc) != 0;
@@ -363,7 +400,7 @@ struct SdoClient::Impl {
       return on_initiate_upload(f);  // the server switched to a normal upload (§7.2.4.3.12)
     }
     if (scs_of(f) != sdo::Scs::BlockUpload || sdo::block6_cs_of(b0) != sdo::BlockCs::Initiate) {
-      return fail(SdoAbort::InvalidCommand);
+      return unexpected_initiate_answer();
     }
     if (!same_object(f)) return;
     crc = (b0 & sdo::kBlockCrc) != 0;
@@ -432,16 +469,20 @@ struct SdoClient::Impl {
   void request(TimePoint t, FrameSink& sink, bool upload, std::uint16_t idx, std::uint8_t s,
                std::span<const std::uint8_t> data, Callback cb, const SdoRequestOptions& options) {
     const Duration d = options.timeout.value_or(config.timeout);
+    const unsigned retries = std::min(options.retries.value_or(config.retries), SdoClientConfig::kMaxRetries);
     if (state == State::Idle && queue.empty() && !cancelling) {
       FrameSink* const outer = out;  // a callback may start the next request from within on_frame()
       now = t;
       out = &sink;
       tx.assign(data.begin(), data.end());
+      retries_left = retries;
+      attempts = 1;
       begin(upload, idx, s, std::move(cb), d, options.block);
       out = outer;
       return;
     }
-    queue.push_back(Request{upload, idx, s, {data.begin(), data.end()}, std::move(cb), d, options.block});
+    queue.push_back(
+        Request{upload, idx, s, {data.begin(), data.end()}, std::move(cb), d, options.block, retries});
   }
 };
 
@@ -451,6 +492,10 @@ SdoClient::SdoClient(std::uint8_t server_node, std::shared_ptr<spdlog::logger> l
   }
   if (config.block_size == 0 || config.block_size > sdo::kMaxBlockSize) {
     throw std::invalid_argument(fmt::format("SDO client: block size {} is not 1..127", config.block_size));
+  }
+  if (config.retries > SdoClientConfig::kMaxRetries) {
+    throw std::invalid_argument(fmt::format("SDO client: {} retries is more than the {} allowed", config.retries,
+                                            SdoClientConfig::kMaxRetries));
   }
   if (!logger) throw std::invalid_argument("SDO client: a logger is required");
   impl_ = std::make_unique<Impl>(server_node, std::move(logger), config);
@@ -473,7 +518,7 @@ void SdoClient::on_time(TimePoint now, FrameSink& out) {
   c.now = now;
   c.out = &out;
   if (now >= c.deadline) {
-    c.fail(SdoAbort::Timeout);
+    c.on_timeout();
   } else if (c.state == Impl::State::BlockUploadSubBlock && now >= c.sub_block_deadline) {
     ++c.counters.retransmit_requests;
     c.send_block_ack();
@@ -514,6 +559,7 @@ void SdoClient::cancel_all(TimePoint now, FrameSink& out, SdoAbort code) {
     c.index = r.index;
     c.sub = r.sub;
     c.done = std::move(r.done);
+    c.attempts = 1;
     c.complete(code, false, false);
   }
   c.cancelling = false;

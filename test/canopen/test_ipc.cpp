@@ -747,3 +747,52 @@ TEST_CASE("ipc: a full send buffer gives TxQueueFull, not a block", "[ipc]") {
   REQUIRE(rx);
   CHECK(number_of(rx->frame) == 0);
 }
+
+TEST_CASE("ipc: hundreds of connect and disconnect cycles leave the hub serving, with no client or descriptor left behind",
+          "[ipc]") {
+  TempDir dir;
+  const std::string path = dir / "cycles.sock";
+  auto [logger, sink] = test_support::capturing_logger();
+  IpcHub hub(hub_options(path), logger);
+  hub.start();
+  auto reader = IpcBus::connect(path);
+  auto writer = IpcBus::connect(path);
+  settle({reader.get(), writer.get()});
+  const auto open_descriptors = [] {
+    return std::distance(std::filesystem::directory_iterator("/proc/self/fd"),
+                         std::filesystem::directory_iterator{});
+  };
+  const auto before = open_descriptors();
+  constexpr std::uint32_t kCycles = 300;
+  for (std::uint32_t i = 0; i < kCycles; ++i) {
+    INFO("cycle " << i);
+    auto visitor = IpcBus::connect(path);
+    // Every other visitor leaves with a frame of the writer unread; each says
+    // hello first, so the hub has accepted it before it goes.
+    REQUIRE_FALSE(send_waiting(*visitor, numbered(1, i)));
+    auto rx = receive_one(*reader);
+    REQUIRE(rx);
+    REQUIRE(number_of(rx->frame) == i);
+    if (i % 2 == 0) {
+      REQUIRE_FALSE(send_waiting(*writer, numbered(2, i)));
+      rx = receive_one(*reader);
+      REQUIRE(rx);
+      REQUIRE(rx->frame == numbered(2, i));
+    }
+  }
+  // A frame through the hub after the last hang-up: the hub has seen them all.
+  REQUIRE_FALSE(send_waiting(*writer, numbered(2, kCycles)));
+  auto last = receive_one(*reader);
+  REQUIRE(last);
+  CHECK(last->frame == numbered(2, kCycles));
+  for (int round = 0; round < 100 && hub.stats().clients.size() > 2; ++round) {
+    REQUIRE_FALSE(send_waiting(*writer, numbered(2, kCycles)));
+    REQUIRE(receive_one(*reader));
+  }
+  const auto stats = hub.stats();
+  CHECK(stats.connects == kCycles + 2);
+  CHECK(stats.clients.size() == 2);
+  CHECK(stats.bad_packets == 0);
+  CHECK(open_descriptors() == before);
+  CHECK_FALSE(sink->contains("disconnected", spdlog::level::warn));
+}

@@ -4,6 +4,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -499,4 +500,125 @@ TEST_CASE("Client and server back-to-back: a lost response times out on both sid
   CHECK(link.now == TimePoint{} + 300ms);  // the client's timeout, from its last progress at t = 0
   CHECK_FALSE(link.server.busy());         // the client's abort reached the server
   CHECK(link.server.counters().aborts_received == 1);
+}
+
+// ---- retries after a time-out (a client policy: CiA 301 has none) -------------
+
+TEST_CASE("SDO client retries: a timed-out transfer is aborted and issued again, up to the count", "[sdo][retry]") {
+  SdoClient client(5, test_support::null_logger(), SdoClientConfig{.timeout = 100ms, .retries = 2});
+  FrameQueue out;
+  std::vector<SdoResult> results;
+  const auto sent = [&out] {
+    std::vector<Bytes> r;
+    for (const Frame& f : out.frames) r.emplace_back(f.data.begin(), f.data.begin() + f.len);
+    out.frames.clear();
+    return r;
+  };
+  const Bytes initiate{0x40, 0x41, 0x60, 0x00, 0, 0, 0, 0};
+  client.upload(TimePoint{}, out, 0x6041, 0, [&](const SdoResult& r) { results.push_back(r); });
+  client.upload(TimePoint{}, out, 0x6064, 0, [&](const SdoResult& r) { results.push_back(r); }, {.retries = 0});
+  CHECK(sent() == std::vector<Bytes>{initiate});
+  // Each time-out: the abort 0x05040000, then the same initiate again, with a fresh time-out.
+  for (const auto t : {100ms, 200ms}) {
+    INFO("time-out at " << t.count() << " ms");
+    REQUIRE(client.next_deadline() == TimePoint{} + t);
+    client.on_time(TimePoint{} + t, out);
+    CHECK(sent() == std::vector<Bytes>{abort_bytes(0x6041, 0, 0x0504'0000), initiate});
+    CHECK(results.empty());
+    CHECK(client.queued() == 1);  // the next request waits behind every attempt
+  }
+  // The third time-out is the last: the request fails, and the queued one
+  // (retries = 0 for it) starts and fails at its first time-out.
+  client.on_time(TimePoint{} + 300ms, out);
+  CHECK(sent() == std::vector<Bytes>{abort_bytes(0x6041, 0, 0x0504'0000), {0x40, 0x64, 0x60, 0x00, 0, 0, 0, 0}});
+  REQUIRE(results.size() == 1);
+  CHECK(results[0].timed_out());
+  CHECK(results[0].attempts == 3);
+  client.on_time(TimePoint{} + 400ms, out);
+  CHECK(sent() == std::vector<Bytes>{abort_bytes(0x6064, 0, 0x0504'0000)});
+  REQUIRE(results.size() == 2);
+  CHECK(results[1].timed_out());
+  CHECK(results[1].attempts == 1);
+  CHECK(client.counters().retries == 2);
+  CHECK(client.counters().timeouts == 2);
+  CHECK(client.counters().failed == 2);
+}
+
+TEST_CASE("SDO client retries: an answer on a later attempt completes it, an abort is never retried",
+          "[sdo][retry]") {
+  SdoClient client(5, test_support::null_logger(), SdoClientConfig{.timeout = 100ms, .retries = 3});
+  FrameQueue out;
+  std::vector<SdoResult> results;
+  client.upload(TimePoint{}, out, 0x6041, 0, [&](const SdoResult& r) { results.push_back(r); });
+  client.on_time(TimePoint{} + 100ms, out);
+  client.on_frame(Frame::make(0x585, {0x4B, 0x41, 0x60, 0x00, 0x37, 0x02, 0, 0}), TimePoint{} + 150ms, out);
+  REQUIRE(results.size() == 1);
+  CHECK(results[0].value<std::uint16_t>() == 0x0237);
+  CHECK(results[0].attempts == 2);
+  out.frames.clear();
+  // An abort from the server is an answer: the request ends with it, nothing is sent again.
+  client.download_value(TimePoint{} + 200ms, out, 0x6060, 0, std::int8_t{6},
+                        [&](const SdoResult& r) { results.push_back(r); });
+  out.frames.clear();
+  client.on_frame(Frame::make(0x585, abort_bytes(0x6060, 0, 0x0609'0030)), TimePoint{} + 210ms, out);
+  REQUIRE(results.size() == 2);
+  CHECK(results[1].abort_code() == SdoAbort::InvalidValue);
+  CHECK(results[1].remote);
+  CHECK(results[1].attempts == 1);
+  CHECK(out.frames.empty());
+  CHECK_FALSE(client.next_deadline().has_value());
+  CHECK(client.counters().retries == 1);
+}
+
+TEST_CASE("SDO client retries: expedited, segmented and block transfers through lost frames", "[sdo][retry]") {
+  // Each case loses frames of the first attempts on one side; the transfer is
+  // issued anew after each time-out and completes with the server holding
+  // exactly the value (a repeated download writes the same bytes).
+  struct Case {
+    const char* name;
+    std::size_t size;
+    bool block;
+    std::vector<std::size_t> lost_to_server;
+    std::vector<std::size_t> lost_to_client;
+    unsigned attempts;
+  };
+  const std::vector<Case> cases{
+      {"expedited: the request lost", 4, false, {0}, {}, 2},
+      {"expedited: the confirmation lost twice", 4, false, {}, {0, 1}, 3},
+      {"segmented: the last segment's confirmation lost", 30, false, {}, {5}, 2},
+      {"segmented: a middle segment lost", 30, false, {2}, {}, 2},
+      {"block: the initiate response lost", 100, true, {}, {0}, 2},
+      {"block: the end lost", 100, true, {16}, {}, 2},
+  };
+  for (const auto& c : cases) {
+    INFO(c.name);
+    Link link(SdoClientConfig{.timeout = 100ms, .retries = 3}, SdoServerConfig{.timeout = 150ms});
+    const auto in = [](const std::vector<std::size_t>& v, std::size_t n) {
+      return std::find(v.begin(), v.end(), n) != v.end();
+    };
+    link.lose_to_server = [&](std::size_t n, const Frame&) { return in(c.lost_to_server, n); };
+    link.lose_to_client = [&](std::size_t n, const Frame&) { return in(c.lost_to_client, n); };
+    const Bytes data = pattern(c.size, 13);
+    const std::uint16_t index = c.size == 4 ? 0x2000 : 0x2011;
+    const SdoResult down = link.download(index, data, {.block = c.block});
+    INFO("download: " << down.error.message() << (down.remote ? " (from the server)" : ""));
+    CHECK(down);
+    CHECK(down.attempts == c.attempts);
+    CHECK(link.value(index) == data);
+    // The upload back, through the same losses (counted anew).
+    link.n_to_server = 0;
+    link.n_to_client = 0;
+    Bytes got;
+    const SdoResult up = link.upload(index, {.block = c.block}, got);
+    CHECK(up);
+    CHECK(got == data);
+    CHECK(link.client.counters().retries == (c.attempts - 1) + (up.attempts - 1));
+    CHECK_FALSE(link.server.busy());
+  }
+}
+
+TEST_CASE("SDO client retries: more than the maximum is refused", "[sdo][retry]") {
+  CHECK_THROWS_WITH(SdoClient(5, test_support::null_logger(), SdoClientConfig{.retries = 101}),
+                    Catch::Contains("101 retries"));
+  CHECK_NOTHROW(SdoClient(5, test_support::null_logger(), SdoClientConfig{.retries = 100}));
 }

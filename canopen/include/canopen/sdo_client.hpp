@@ -24,8 +24,27 @@
 //   client.download_value(exec.now(), driver.sink(), 0x6060, 0, std::int8_t{6}, on_done);
 //   driver.poke();                                 // the deadline changed
 //
-// Client-side retries are not done here; a caller retries by issuing the
-// request again from the callback (the result says whether it timed out).
+// Retries on time-out (SdoClientConfig::retries, 0 by default). CiA 301 has
+// no retry: a time-out aborts the transfer (0x05040000). Re-issuing it is a
+// client policy, done here so that every caller gets it the same way: when a
+// transfer times out, the client sends the abort (so the server drops what it
+// holds), then issues the whole transfer again from its initiate, with the
+// same data, up to `retries` times; the callback sees only the last attempt
+// (SdoResult::attempts says how many there were). Only a time-out is retried:
+// an abort from the server, or a protocol error seen here, is an answer and
+// ends the request at once.
+//
+// Which transfers are safe to repeat: every upload (expedited, segmented,
+// block: reading changes nothing on the server, and a late answer to the
+// earlier attempt carries the same object's value); and a download whose
+// effect depends on the value written, not on how often it is written
+// (parameters, PDO and heartbeat configuration, 0x6060, 0x6040: a CiA 402
+// command is a change of the controlword, so the same word written twice
+// is one command). Not safe: a download to an object that acts on every write
+// (a FIFO such as 0x60C1 interpolation data with a buffer, a counter, a
+// manufacturer "do it now" trigger): the first attempt may have arrived and
+// only its confirmation been lost. Request those with
+// SdoRequestOptions::retries = 0.
 
 #include <array>
 #include <chrono>
@@ -59,11 +78,19 @@ struct SdoClientConfig {
   /// of at most this many bytes with a normal upload; 0 = no switch.
   std::uint8_t protocol_switch_threshold = 0;
   std::size_t max_upload_size = std::size_t{16} << 20;  ///< larger uploads abort 0x05040005
+  /// A transfer that times out is issued again (after its abort frame) up to
+  /// this many times (see the header comment for which transfers that suits).
+  /// 0: none, as CiA 301. At most kMaxRetries.
+  unsigned retries = 0;
+  static constexpr unsigned kMaxRetries = 100;
 };
 
 struct SdoRequestOptions {
   std::optional<Duration> timeout{};  ///< instead of SdoClientConfig::timeout
   bool block = false;               ///< use block transfer
+  /// Instead of SdoClientConfig::retries: 0 for a download that must not be
+  /// repeated (an object that acts on every write). Capped at kMaxRetries.
+  std::optional<unsigned> retries{};
 };
 
 /// How a transfer ended; handed to the request's callback.
@@ -73,6 +100,7 @@ struct SdoResult {
   std::uint8_t sub_index = 0;
   std::error_code error;  ///< empty on success; else an SdoAbort in sdo_category()
   bool remote = false;    ///< the abort came from the server (else: detected here, or timeout)
+  unsigned attempts = 1;  ///< 1 + the retries made after time-outs (SdoClientConfig::retries)
   /// Upload: the value received. Valid only during the callback; copy what you keep.
   std::span<const std::uint8_t> data;
 
@@ -113,7 +141,8 @@ class SdoClient final : public Service {
  public:
   using Callback = std::function<void(const SdoResult&)>;
 
-  /// Throws std::invalid_argument for a node-ID outside 1..127 or a bad config.
+  /// Throws std::invalid_argument for a node-ID outside 1..127 or a bad config
+  /// (block size outside 1..127, retries above kMaxRetries).
   SdoClient(std::uint8_t server_node, std::shared_ptr<spdlog::logger> logger, SdoClientConfig config = {});
   ~SdoClient() override;
   SdoClient(const SdoClient&) = delete;
@@ -159,7 +188,8 @@ class SdoClient final : public Service {
   struct Counters {
     std::uint64_t completed = 0;
     std::uint64_t failed = 0;
-    std::uint64_t timeouts = 0;
+    std::uint64_t timeouts = 0;  ///< requests that failed by time-out (after their last attempt)
+    std::uint64_t retries = 0;   ///< transfers issued again after a time-out
     std::uint64_t retransmit_requests = 0;  ///< block acks that asked for a resend (both directions)
   };
   const Counters& counters() const noexcept;
