@@ -31,7 +31,10 @@ class RealTimeExecutor final : public Executor {
   bool cancel(TimerId id) override;
   void post(Callback cb) override;  ///< thread-safe
   /// Registers bus.fd() with epoll (level-triggered) and drains receive() when
-  /// it polls readable. A bus without an fd (fd() == -1) is drained through
+  /// it polls readable. An ipc: bus (IpcBus) is drained with receive_many()
+  /// and held (IpcBus::hold) for each turn of the loop: what the callbacks of
+  /// one turn send on it leaves in order, batched, before the loop waits
+  /// again or run() returns. A bus without an fd (fd() == -1) is drained through
   /// Bus::set_ready_handler instead. Throws std::system_error if epoll refuses
   /// the fd, std::invalid_argument if the bus is already watched.
   void watch(Bus& bus, FrameHandler handler) override;
