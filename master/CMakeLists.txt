@@ -10,6 +10,16 @@ target_sources(master PRIVATE
   src/master.cpp
   src/bring_up.cpp
   src/homing.cpp
+  src/probe_homing.cpp
+)
+
+# PLCopen homing function blocks (Part 1 MC_Home, Part 5 procedures): plcopen/README.md.
+target_sources(master PRIVATE
+  src/plcopen/types.cpp
+  src/plcopen/axis.cpp
+  src/plcopen/steps.cpp
+  src/plcopen/procedures.cpp
+  src/plcopen/admin.cpp
 )
 
 target_link_libraries(master
@@ -23,7 +33,7 @@ set_source_files_properties(src/defaults.cpp PROPERTIES COMPILE_DEFINITIONS
 target_sources(master PRIVATE src/defaults.cpp)
 
 ds402_program(NAME ds402-master
-  SOURCES tools/ds402_master.cpp
+  SOURCES tools/ds402_master.cpp tools/progress_display.cpp
   LIBRARIES ds402::master CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)
 
 # libgetabspos.so: the paper's GetAbsolutePosition DLL for Linux. C ABI; only

@@ -9,6 +9,7 @@ target_sources(cia402 PRIVATE
   src/drive_state.cpp
   src/config_table.cpp
   src/robot_config.cpp
+  src/homing_errors.cpp
 )
 
 target_link_libraries(cia402 PUBLIC tomlplusplus::tomlplusplus PRIVATE fmt::fmt)

@@ -253,6 +253,12 @@ void LocalNode::wire_parameters() {
       return SdoAbort::None;
     });
   }
+  // Any change of these entries not made by mirror_emcy() (a reset restoring
+  // defaults, an SDO write clearing the history) makes it look again.
+  const ChangeCallback mirror_changed = [this](const Entry&) { emcy_mirror_.valid = false; };
+  if (dict_.find(od::k1001_error_register, 0) != nullptr)
+    subscriptions_.add(od::k1001_error_register, 0, mirror_changed);
+  subscriptions_.add(od::k1003_pre_defined_error_field, mirror_changed);
 }
 
 void LocalNode::load_parameters() {
@@ -400,7 +406,33 @@ void LocalNode::handle_heartbeat(const HeartbeatEvent& event) {
     on_heartbeat_(event);
 }
 
+bool LocalNode::emcy_mirrored() const {
+  const EmcyMirror& m = emcy_mirror_;
+  if (!m.valid || m.error_register != emcy_.error_register() ||
+      m.history.size() != emcy_.history_count())
+    return false;
+  for (std::size_t i = 0; i < m.history.size(); ++i) {
+    if (emcy_.history_entry(static_cast<std::uint8_t>(i + 1)) != m.history[i])
+      return false;
+  }
+  return true;
+}
+
 void LocalNode::mirror_emcy() {
+  // Called around every frame and timer: most calls find nothing to do.
+  if (emcy_mirrored())
+    return;
+  // What is written below, taken first: a subscriber woken by the writes may
+  // raise an EMCY, which the next call must then see as a difference.
+  EmcyMirror seen{.valid = false, .error_register = emcy_.error_register(), .history = {}};
+  for (std::uint8_t s = 1; s <= emcy_.history_count(); ++s)
+    seen.history.push_back(emcy_.history_entry(s).value_or(0));
+  mirror_emcy_entries();
+  seen.valid = true;
+  emcy_mirror_ = std::move(seen);
+}
+
+void LocalNode::mirror_emcy_entries() {
   // Local writes without hooks; a change notifies (a TPDO mapping 0x1001 sees it).
   if (Entry* reg = dict_.find(od::k1001_error_register, 0);
       reg != nullptr && reg->type() == DataType::Unsigned8) {

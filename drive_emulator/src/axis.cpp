@@ -116,7 +116,7 @@ canopen::TimePoint Axis::time_of(double seconds) const {
 }
 
 std::int64_t Axis::count_of(double x) const {
-  return static_cast<std::int64_t>(std::floor(x) - origin_floor_);
+  return static_cast<std::int64_t>(std::floor(x) - origin_floor_) + count_jump_;
 }
 
 double Axis::actual_at(double demand_position) const {
@@ -296,11 +296,43 @@ void Axis::scan_piece(const MotionSegment& segment, double t_begin, double t_end
 void Axis::emit(std::vector<EdgeEvent>& events, double t, Signal signal, bool level,
                 int direction, double x, double velocity) {
   events.push_back(EdgeEvent{time_of(t), signal, level, direction, count_of(x), velocity});
+  if (signal == Signal::IndexPulse && level) {
+    check_index(events.back().count);
+  }
   if (logger_ && logger_->should_log(spdlog::level::trace)) {
     logger_->trace("axis edge {} -> {} at count {} moving {} ({:.1f} counts/s)", to_string(signal),
                    level ? 1 : 0, count_of(x), direction, velocity);
   }
 }
+
+void Axis::check_index(std::int64_t count) {
+  const auto period = static_cast<std::int64_t>(cpr_);
+  const std::int64_t residue = ((count % period) + period) % period;
+  if (!index_reference_) {
+    index_reference_ = residue;
+    return;
+  }
+  std::int64_t off = residue - *index_reference_;
+  if (off > period / 2) {
+    off -= period;
+  } else if (off < -period / 2) {
+    off += period;
+  }
+  const auto tolerance = static_cast<std::int64_t>(std::ceil(index_width_)) + 1;
+  if ((off > tolerance || off < -tolerance) && !encoder_error_) {
+    encoder_error_ = off;
+    if (logger_) {
+      logger_->debug("encoder index check: the index pulse came at count {}, {} counts off", count, off);
+    }
+  }
+}
+
+void Axis::acknowledge_encoder_error() {
+  encoder_error_.reset();
+  index_reference_.reset();
+}
+
+void Axis::inject_count_jump(std::int64_t counts) { count_jump_ += counts; }
 
 void Axis::log_truth(double t, TruthSignal signal, bool active, int direction, double x) {
   if (config_.record_truth_edges) {

@@ -37,6 +37,14 @@ std::int32_t round32(double v) {
 // device skips ahead (and says so).
 constexpr int kMaxCatchUpCycles = 100'000;
 
+// publish() runs every control cycle and most process values stay as they
+// were: reading the entry is cheaper than encoding a write that would find the
+// same bytes (a local write without hooks that changes nothing does nothing).
+template <canopen::ScalarValue T>
+void publish_value(canopen::ObjectDictionary& od, canopen::Entry& entry, T value) {
+  if (entry.get<T>() != value) (void)od.set(entry, value);
+}
+
 }  // namespace
 
 Cia402Device::Cia402Device(canopen::ObjectDictionary& od, Axis& axis, DeviceConfig config,
@@ -281,6 +289,16 @@ void Cia402Device::enter_fault(std::uint16_t error_code, canopen::ErrorRegister 
 // ---- supervision ------------------------------------------------------------------
 
 void Cia402Device::supervise(canopen::TimePoint t) {
+  // The encoder's index check found a count jump: the count no longer matches
+  // the shaft, so the position is not referenced any more; in every state.
+  if (const std::optional<std::int64_t> off = axis_.encoder_error()) {
+    logger_->warn("encoder fault: an index pulse came {} counts off its position", *off);
+    axis_.acknowledge_encoder_error();
+    invalidate_home();
+    enter_fault(static_cast<std::uint16_t>(DeviceErrorCode::IncrementalSensor1Fault), canopen::ErrorRegister::Generic,
+                t);
+    return;
+  }
   const SensorView inputs = firmware_.inputs();
   const std::int64_t position = firmware_.position_actual();
   const bool limits = software_limits_enabled();
@@ -407,6 +425,8 @@ std::uint16_t Cia402Device::compute_statusword() const {
   std::uint16_t sw = state_machine_.statusword_bits();
   sw |= cia402::bit(Statusword::Remote);
   if (firmware_.homing().index_warning()) sw |= cia402::bit(Statusword::Warning);
+  // Bit 15 (manufacturer-specific): the homed flag, visible outside mode 6 too.
+  if (firmware_.homing().homed()) sw |= cia402::bit(Statusword::PositionReferenced);
   const SensorView inputs = firmware_.inputs();
   if (inputs.negative_limit || inputs.positive_limit || software_limit_active_ || target_clamped_) {
     sw |= cia402::bit(Statusword::InternalLimitActive);
@@ -419,41 +439,41 @@ void Cia402Device::publish() {
   auto& d = od_;
   Entries& e = *e_;
   statusword_ = compute_statusword();
-  (void)d.set(*e.statusword, statusword_);
-  (void)d.set(*e.mode_display, static_cast<std::int8_t>(mode_));
-  (void)d.set(*e.error_code, error_code_);
+  publish_value(d, *e.statusword, statusword_);
+  publish_value(d, *e.mode_display, static_cast<std::int8_t>(mode_));
+  publish_value(d, *e.error_code, error_code_);
 
   const std::int64_t offset = firmware_.position_offset();
-  (void)d.set(*e.position_actual, wrap32(firmware_.position_actual()));
-  (void)d.set(*e.position_internal, wrap32(axis_.sensors().encoder_count));
-  (void)d.set(*e.position_demand, round32(axis_.demand().position + static_cast<double>(offset)));
-  (void)d.set(*e.velocity_actual, round32(firmware_.velocity_actual()));
-  (void)d.set(*e.following_error_actual, round32(firmware_.following_error()));
-  (void)d.set(*e.digital_inputs, firmware_.inputs().digital_inputs());
+  publish_value(d, *e.position_actual, wrap32(firmware_.position_actual()));
+  publish_value(d, *e.position_internal, wrap32(axis_.sensors().encoder_count));
+  publish_value(d, *e.position_demand, round32(axis_.demand().position + static_cast<double>(offset)));
+  publish_value(d, *e.velocity_actual, round32(firmware_.velocity_actual()));
+  publish_value(d, *e.following_error_actual, round32(firmware_.following_error()));
+  publish_value(d, *e.digital_inputs, firmware_.inputs().digital_inputs());
 
   const TouchProbes& probes = firmware_.touch_probes();
-  (void)d.set(*e.probe_status, probes.status());
+  publish_value(d, *e.probe_status, probes.status());
   for (unsigned probe = 1; probe <= 2; ++probe) {
     const unsigned i = 2 * (probe - 1);
-    (void)d.set(*e.probe_value[i], wrap32(probes.rising_position(probe)));
-    (void)d.set(*e.probe_value[i + 1], wrap32(probes.falling_position(probe)));
-    (void)d.set(*e.probe_time_stamp[i], probes.rising_time_ns(probe));
-    (void)d.set(*e.probe_time_stamp[i + 1], probes.falling_time_ns(probe));
-    (void)d.set(*e.probe_counter[i], probes.rising_count(probe));
-    (void)d.set(*e.probe_counter[i + 1], probes.falling_count(probe));
+    publish_value(d, *e.probe_value[i], wrap32(probes.rising_position(probe)));
+    publish_value(d, *e.probe_value[i + 1], wrap32(probes.falling_position(probe)));
+    publish_value(d, *e.probe_time_stamp[i], probes.rising_time_ns(probe));
+    publish_value(d, *e.probe_time_stamp[i + 1], probes.falling_time_ns(probe));
+    publish_value(d, *e.probe_counter[i], probes.rising_count(probe));
+    publish_value(d, *e.probe_counter[i + 1], probes.falling_count(probe));
   }
 
   // 0x2000: the last switch + index homing's edge-to-index distance.
   const HomingEngine& homing = firmware_.homing();
   const auto& m = homing.measurement();
   const bool valid = homing.homed() && m.has_value();
-  (void)d.set(*e.home_switch_distance[7], static_cast<std::uint8_t>(valid ? 1 : 0));
+  publish_value(d, *e.home_switch_distance[7], static_cast<std::uint8_t>(valid ? 1 : 0));
   if (valid) {
-    (void)d.set(*e.home_switch_distance[0], wrap32(m->edge_to_index_distance.value_or(0)));
-    (void)d.set(*e.home_switch_distance[1], round32(m->edge_to_index_from_optimum.value_or(0.0)));
-    (void)d.set(*e.home_switch_distance[2], static_cast<std::uint8_t>(m->index_too_close ? 1 : 0));
-    (void)d.set(*e.home_switch_distance[3], wrap32(m->home_count));
-    (void)d.set(*e.home_switch_distance[4], wrap32(m->edge_count.value_or(m->home_count)));
+    publish_value(d, *e.home_switch_distance[0], wrap32(m->edge_to_index_distance.value_or(0)));
+    publish_value(d, *e.home_switch_distance[1], round32(m->edge_to_index_from_optimum.value_or(0.0)));
+    publish_value(d, *e.home_switch_distance[2], static_cast<std::uint8_t>(m->index_too_close ? 1 : 0));
+    publish_value(d, *e.home_switch_distance[3], wrap32(m->home_count));
+    publish_value(d, *e.home_switch_distance[4], wrap32(m->edge_count.value_or(m->home_count)));
   }
 }
 

@@ -5,6 +5,8 @@
 
 #include <spdlog/logger.h>
 
+#include "cia402/drive_state.hpp"
+
 namespace emulator {
 
 // Phases of a procedure. Every motion ends on an *edge* (a hardware latch),
@@ -47,32 +49,6 @@ Signal limit_in(int direction) {
 bool positive_finite(double v) { return std::isfinite(v) && v > 0.0; }
 
 }  // namespace
-
-std::string_view to_string(HomingError error) {
-  switch (error) {
-    case HomingError::None:
-      return "no error";
-    case HomingError::NoHomingMethod:
-      return "no homing method selected (0x6098 = 0)";
-    case HomingError::MethodNotSupported:
-      return "homing method not supported";
-    case HomingError::InvalidParameters:
-      return "homing speed or acceleration is 0";
-    case HomingError::LimitSwitchNotUsedByMethod:
-      return "a limit switch the method does not use became active";
-    case HomingError::BothLimitSwitchesActive:
-      return "both limit switches active";
-    case HomingError::SwitchNotFoundAfterReversal:
-      return "home switch not found: far limit reached after reversal";
-    case HomingError::SwitchNotFoundWithinTravel:
-      return "switch not found within the search travel";
-    case HomingError::IndexNotFound:
-      return "no index pulse within the search distance";
-    case HomingError::FollowingError:
-      return "following error during homing (axis blocked)";
-  }
-  return "unknown homing error";
-}
 
 std::string_view to_string(HomingState state) {
   switch (state) {
@@ -131,9 +107,10 @@ bool HomingEngine::running() const {
 }
 
 std::uint16_t HomingEngine::statusword_bits() const {
-  constexpr auto kReached = static_cast<std::uint16_t>(HomingStatusword::TargetReached);
-  constexpr auto kAttained = static_cast<std::uint16_t>(HomingStatusword::HomingAttained);
-  constexpr auto kError = static_cast<std::uint16_t>(HomingStatusword::HomingError);
+  // 0x6041 bits 10, 12, 13 in homing mode (cia402::Statusword).
+  constexpr auto kReached = cia402::bit(cia402::Statusword::TargetReached);
+  constexpr auto kAttained = cia402::bit(cia402::Statusword::HomingAttained);
+  constexpr auto kError = cia402::bit(cia402::Statusword::HomingError);
   switch (state_) {
     case HomingState::Idle:
     case HomingState::Interrupted:

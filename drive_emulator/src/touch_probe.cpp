@@ -3,7 +3,7 @@
 namespace emulator {
 namespace {
 
-constexpr auto bit(TouchProbeFunction f) { return static_cast<std::uint8_t>(f); }
+constexpr auto fn_bit(TouchProbeFunction f) { return static_cast<std::uint8_t>(f); }
 
 }  // namespace
 
@@ -20,7 +20,7 @@ const TouchProbes::Probe* TouchProbes::probe(unsigned n) const {
 bool TouchProbes::set_function(std::uint16_t value) {
   for (unsigned n = 1; n <= 2; ++n) {
     const auto b = static_cast<std::uint8_t>((unsigned{value} >> (8U * (n - 1U))) & 0xFFU);
-    if ((b & bit(TouchProbeFunction::SourceMask)) == bit(TouchProbeFunction::SourceReserved)) {
+    if ((b & fn_bit(TouchProbeFunction::SourceMask)) == fn_bit(TouchProbeFunction::SourceReserved)) {
       return false;
     }
   }
@@ -29,9 +29,9 @@ bool TouchProbes::set_function(std::uint16_t value) {
     const auto new_bits = static_cast<std::uint8_t>((unsigned{value} >> (8U * (n - 1U))) & 0xFFU);
     Probe& p = probes_[n - 1];
     const auto rose = [&](TouchProbeFunction f) {
-      return (new_bits & bit(f)) != 0 && (old_bits & bit(f)) == 0;
+      return (new_bits & fn_bit(f)) != 0 && (old_bits & fn_bit(f)) == 0;
     };
-    const bool enabled = (new_bits & bit(TouchProbeFunction::Enable)) != 0;
+    const bool enabled = (new_bits & fn_bit(TouchProbeFunction::Enable)) != 0;
     if (!enabled) {
       p.rising_armed = p.falling_armed = false;
       p.rising_stored = p.falling_stored = false;
@@ -74,14 +74,14 @@ std::int16_t TouchProbes::source(unsigned n) const {
 
 bool TouchProbes::source_matches(unsigned n, Signal signal) const {
   const std::uint8_t b = bits(n);
-  const auto source = static_cast<std::uint8_t>(b & bit(TouchProbeFunction::SourceMask));
-  if (source == bit(TouchProbeFunction::SourceDigitalInput)) {
+  const auto source = static_cast<std::uint8_t>(b & fn_bit(TouchProbeFunction::SourceMask));
+  if (source == fn_bit(TouchProbeFunction::SourceDigitalInput)) {
     return config_.inputs[n - 1] == signal;
   }
-  if (source == bit(TouchProbeFunction::SourceIndex)) {
+  if (source == fn_bit(TouchProbeFunction::SourceIndex)) {
     return signal == Signal::IndexPulse;
   }
-  if (source == bit(TouchProbeFunction::SourceFrom60D0)) {
+  if (source == fn_bit(TouchProbeFunction::SourceFrom60D0)) {
     const std::int16_t v = probes_[n - 1].source_60d0;
     if (v == static_cast<std::int16_t>(TouchProbeSource::EncoderIndex)) {
       return signal == Signal::IndexPulse;
@@ -99,20 +99,20 @@ void TouchProbes::on_event(const EdgeEvent& event, std::int64_t position_offset)
       static_cast<std::uint64_t>(event.time.time_since_epoch().count()) & 0xFFFF'FFFFU);
   for (unsigned n = 1; n <= 2; ++n) {
     const std::uint8_t b = bits(n);
-    if ((b & bit(TouchProbeFunction::Enable)) == 0 || !source_matches(n, event.signal)) {
+    if ((b & fn_bit(TouchProbeFunction::Enable)) == 0 || !source_matches(n, event.signal)) {
       continue;
     }
     Probe& p = probes_[n - 1];
-    const bool continuous = (b & bit(TouchProbeFunction::Continuous)) != 0;
+    const bool continuous = (b & fn_bit(TouchProbeFunction::Continuous)) != 0;
     const std::int64_t position = event.count + position_offset;
-    if (event.level && (b & bit(TouchProbeFunction::RisingEdge)) != 0 &&
+    if (event.level && (b & fn_bit(TouchProbeFunction::RisingEdge)) != 0 &&
         (continuous || p.rising_armed)) {
       p.rising_position = position;
       p.rising_time = time_ns;
       p.rising_stored = true;
       p.rising_armed = continuous;
       ++p.rising_count;
-    } else if (!event.level && (b & bit(TouchProbeFunction::FallingEdge)) != 0 &&
+    } else if (!event.level && (b & fn_bit(TouchProbeFunction::FallingEdge)) != 0 &&
                (continuous || p.falling_armed)) {
       p.falling_position = position;
       p.falling_time = time_ns;
@@ -128,7 +128,7 @@ std::uint16_t TouchProbes::status() const {
   for (unsigned n = 1; n <= 2; ++n) {
     const Probe& p = probes_[n - 1];
     std::uint16_t b = 0;
-    if ((bits(n) & bit(TouchProbeFunction::Enable)) != 0) {
+    if ((bits(n) & fn_bit(TouchProbeFunction::Enable)) != 0) {
       b |= static_cast<std::uint16_t>(TouchProbeStatus::Enabled);
     }
     if (p.rising_stored) {

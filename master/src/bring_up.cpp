@@ -12,6 +12,24 @@ using namespace std::chrono_literals;
 namespace od301 = canopen::od;
 namespace od402 = cia402::od;
 
+namespace {
+
+// NMT commands are unconfirmed (CiA 301 §7.2.8.3.1): on a bus that loses
+// frames a reset or a start can be lost without a trace. The bring-up repeats
+// each to the nodes that have not answered yet (a boot-up, the first TPDOs);
+// both are harmless to repeat to a node that did act on the first one.
+constexpr canopen::Duration kNmtRepeat = 250ms;
+
+// Calls `fn` every `period` for as long as it returns true.
+void every(canopen::Executor& executor, canopen::Duration period, std::function<bool()> fn) {
+  executor.schedule_after(period, [&executor, period, fn = std::move(fn)]() mutable {
+    if (fn())
+      every(executor, period, std::move(fn));
+  });
+}
+
+}  // namespace
+
 void run_steps(std::shared_ptr<std::vector<Step>> steps, std::size_t first,
                Master::FailureDone done) {
   if (first >= steps->size()) {
@@ -73,6 +91,14 @@ void Master::BringUpRun::start() {
   boot_timer_ = m_.executor_.schedule_after(m_.options_.boot_up_timeout, [self, alive = m_.alive_] {
     if (*alive && !self->detached_)
       self->boot_up_timeout();
+  });
+  every(m_.executor_, kNmtRepeat, [self, alive = m_.alive_] {
+    if (!*alive || self->detached_ || self->phase_ != Phase::WaitBootUp)
+      return false;
+    for (const auto n : self->waiting_)
+      self->m_.nmt_.reset_communication(n, self->m_.driver_.sink());
+    self->m_.driver_.poke();
+    return true;
   });
   m_.driver_.poke();
 }
@@ -156,6 +182,7 @@ std::vector<Step> Master::BringUpRun::configuration(std::uint8_t node, NodeBring
             if (f)
               return next(f);
             std::uint32_t expected = 0;
+            const char* what = sub == od301::k1018_vendor_id ? "vendor-ID" : "product code";
             const auto it = m.options_.expected_identity.find(node);
             switch (sub) {
               case od301::k1018_vendor_id:
@@ -178,10 +205,12 @@ std::vector<Step> Master::BringUpRun::configuration(std::uint8_t node, NodeBring
             if (expected != 0 && expected != v) {
               return next(Failure{
                   FailureKind::WrongDevice, node,
-                  fmt::format(
-                      "{}: identity 0x1018:{:02X} = 0x{:08X}, the configuration expects 0x{:08X}",
-                      m.axis_label(node), sub, v, expected),
-                  "check which drive has this node-ID, or correct the expected identity"});
+                  fmt::format("{}: {} (0x1018:{:02X}) is 0x{:08X}, the configuration expects "
+                              "0x{:08X}",
+                              m.axis_label(node), what, sub, v, expected),
+                  fmt::format("check which drive has node-ID {}, or correct the axis's {} in {}",
+                              node, sub == od301::k1018_vendor_id ? "vendor_id" : "product_code",
+                              m.robot_.source)});
             }
             next(Failure{});
           });
@@ -340,6 +369,17 @@ void Master::BringUpRun::start_nodes() {
   m_.logger_->info("bring-up: NMT start; waiting for the first TPDOs");
   open_ = report_.nodes.size();
   auto self = shared_from_this();
+  every(m_.executor_, kNmtRepeat, [self, alive = m_.alive_] {
+    if (!*alive || self->detached_ || self->phase_ != Phase::WaitPdo)
+      return false;
+    for (const auto& r : self->report_.nodes) {
+      const DriveImage* d = self->m_.image_->drive(r.node);
+      if (d == nullptr || !d->has_mode() || !d->has_position())
+        self->m_.nmt_.start(r.node, self->m_.driver_.sink());
+    }
+    self->m_.driver_.poke();
+    return true;
+  });
   for (std::size_t slot = 0; slot < report_.nodes.size(); ++slot) {
     const std::uint8_t n = report_.nodes[slot].node;
     m_.watch(

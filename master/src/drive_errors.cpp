@@ -3,29 +3,36 @@
 #include <fmt/format.h>
 
 #include <array>
+#include <string>
 #include <utility>
+
+#include "cia402/homing_errors.hpp"
 
 namespace master {
 
 namespace {
 
+using cia402::homing_error_of_code;
+
+// "homing error: <cause>" for the drive's homing error codes, built once.
+std::string_view homing_error_text(std::uint16_t code) {
+  static const auto texts = [] {
+    std::array<std::string, cia402::kHomingErrors.size()> t;
+    for (std::size_t i = 0; i < t.size(); ++i)
+      t[i] = fmt::format("homing error: {}", cia402::to_string(cia402::kHomingErrors[i]));
+    return t;
+  }();
+  for (std::size_t i = 0; i < texts.size(); ++i) {
+    if (static_cast<std::uint16_t>(cia402::kHomingErrors[i]) == code)
+      return texts[i];
+  }
+  return "homing error";
+}
+
 struct Named {
   std::uint16_t code;
   std::string_view name;
 };
-
-// The project drive's homing errors (one per cause of the homing reference 5.4).
-constexpr std::array<Named, 9> kHomingErrors = {{
-    {0xFF01, "homing error: started with homing method 0 (0x6098 = 0, no method)"},
-    {0xFF02, "homing error: the homing method is not supported by the drive (see 0x60E3)"},
-    {0xFF03, "homing error: invalid homing parameters (0x6099:1, 0x6099:2 or 0x609A is 0)"},
-    {0xFF04, "homing error: a limit switch the method does not use became active"},
-    {0xFF05, "homing error: both limit switches are active"},
-    {0xFF06, "homing error: the home switch was not found after the search reversed at a limit"},
-    {0xFF07, "homing error: the home switch was not found within the search travel"},
-    {0xFF08, "homing error: no index pulse within the search distance after the switch edge"},
-    {0xFF09, "homing error: following error, the axis is blocked (end stop?)"},
-}};
 
 // CiA 402 error codes (IEC 61800-7-201, error code table) a servo drive reports.
 constexpr std::array<Named, 24> kCia402Errors = {{
@@ -58,10 +65,8 @@ constexpr std::array<Named, 24> kCia402Errors = {{
 }  // namespace
 
 std::optional<std::string_view> drive_error_name(std::uint16_t code) {
-  for (const auto& e : kHomingErrors) {
-    if (e.code == code)
-      return e.name;
-  }
+  if (homing_error_of_code(code))
+    return homing_error_text(code);
   for (const auto& e : kCia402Errors) {
     if (e.code == code)
       return e.name;
@@ -70,7 +75,7 @@ std::optional<std::string_view> drive_error_name(std::uint16_t code) {
 }
 
 bool is_homing_error_code(std::uint16_t code) {
-  return code >= 0xFF01 && code <= 0xFF09;
+  return cia402::homing_error_of_code(code).has_value();
 }
 
 std::string describe_drive_error(std::uint16_t code) {

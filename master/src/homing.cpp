@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "cia402/objects.hpp"
+#include "cia402/touch_probe_bits.hpp"
 #include "master/drive_errors.hpp"
 #include "master_runs.hpp"
 
@@ -29,7 +30,7 @@ std::string homing_bits_text(std::uint16_t sw) {
 }  // namespace
 
 void Master::home(const HomeRequest& request, Done<AxisHomeReport> done) {
-  if (homings_.count(request.node) != 0) {
+  if (homings_.count(request.node) != 0 || probe_homings_.count(request.node) != 0) {
     post([this, request, done] {
       AxisHomeReport r;
       r.node = request.node;
@@ -46,9 +47,10 @@ void Master::home(const HomeRequest& request, Done<AxisHomeReport> done) {
 }
 
 void Master::halt(std::uint8_t node, std::string reason) {
-  const auto it = homings_.find(node);
-  if (it != homings_.end())
+  if (const auto it = homings_.find(node); it != homings_.end())
     it->second->halt(std::move(reason));
+  else if (const auto p = probe_homings_.find(node); p != probe_homings_.end())
+    p->second->halt(std::move(reason));
 }
 
 Master::HomingRun::HomingRun(Master& master, HomeRequest request, Done<AxisHomeReport> done)
@@ -57,6 +59,7 @@ Master::HomingRun::HomingRun(Master& master, HomeRequest request, Done<AxisHomeR
   if (axis_ != nullptr) {
     report_.axis = axis_->name;
     report_.method = request_.method.value_or(axis_->homing.method);
+    report_.procedure = fmt::format("CiA 402 method {}", report_.method);
     report_.timeout = request_.timeout.value_or(homing_timeout(*axis_, report_.method));
   }
 }
@@ -332,6 +335,44 @@ void Master::HomingRun::halt(std::string reason) {
   }
 }
 
+HomingProgress Master::HomingRun::progress() const {
+  HomingProgress p;
+  p.node = request_.node;
+  p.procedure = report_.procedure;
+  p.switch_seen = switch_seen_;
+  p.elapsed = m_.executor_.now() - started_;
+  switch (phase_) {
+    case Phase::Prepare:
+    case Phase::SetMode:
+      p.phase = "mode 6";
+      break;
+    case Phase::Enable:
+    case Phase::Start:
+      p.phase = "enable";
+      break;
+    case Phase::Running:
+      p.phase = "homing";
+      break;
+    case Phase::Measure:
+    case Phase::Finished:
+      p.phase = "measure";
+      break;
+  }
+  p.index_seen = index_seen_ || phase_ == Phase::Measure;
+  return p;
+}
+
+void Master::HomingRun::observe(const DriveImage& image) {
+  if (phase_ != Phase::Running)
+    return;
+  if (cia402::has(image.digital_inputs, cia402::DigitalInput::HomeSwitch))
+    switch_seen_ = true;
+  // Bit 12 rises when the drive has latched the home (reference 5.3).
+  if (image.mode_display == 6 && cia402::has(image.statusword, Statusword::HomingAttained) &&
+      !cia402::has(image.statusword, Statusword::HomingError))
+    index_seen_ = true;
+}
+
 void Master::HomingRun::fail_with_fault(FailureKind kind, std::string message, std::string hint) {
   auto self = shared_from_this();
   m_.read_fault(request_.node, [self, kind, message = std::move(message), hint = std::move(hint)](
@@ -356,36 +397,68 @@ void Master::HomingRun::finish() {
   const auto it = m_.homings_.find(request_.node);
   if (it != m_.homings_.end() && it->second.get() == this)
     m_.homings_.erase(it);
-  if (report_.complete) {
-    m_.logger_->info(
-        "{}: Home complete (method {}, {}): home point {} counts = {:.4f} deg, standing at {} "
-        "counts = "
-        "{:.4f} deg",
-        m_.axis_label(request_.node), report_.method, seconds_text(report_.duration),
-        report_.home_offset_counts, report_.home_offset_deg, report_.position_counts,
-        report_.position_deg);
-    if (report_.index_distance && report_.index_distance->too_close) {
-      m_.logger_->warn("{}: {}", m_.axis_label(request_.node), report_.index_distance->warning);
-    }
-  } else {
-    m_.logger_->error("{}", report_.failure.text());
-  }
+  auto& ended = m_.ended_homings_[request_.node] = progress();
+  ended.phase = report_.complete ? "complete" : "failed";
+  m_.log_home_result(report_);
   if (!detached_ && done_)
     done_(report_);
 }
 
+// "Home complete (...)" with where the home is and the axis stands, or the failure.
+void Master::log_home_result(const AxisHomeReport& r) const {
+  if (!r.complete) {
+    logger_->error("{}", r.failure.text());
+    return;
+  }
+  logger_->info(
+      "{}: Home complete ({}, {}): home point {} counts = {:.4f} deg, standing at {} counts = "
+      "{:.4f} deg",
+      axis_label(r.node),
+      r.procedure == "touch probe" ? r.procedure : fmt::format("method {}", r.method),
+      seconds_text(r.duration), r.home_offset_counts,
+      r.home_offset_deg, r.position_counts, r.position_deg);
+  if (r.index_distance && r.index_distance->too_close)
+    logger_->warn("{}: {}", axis_label(r.node), r.index_distance->warning);
+}
+
 // ---- home-all -----------------------------------------------------------------
+
+// The touch-probe request of an axis's configured method; direction 0 (refused
+// by the run, naming the method) when the method has no touch-probe form.
+ProbeHomeRequest Master::HomeAllRun::probe_request_for_axis(std::uint8_t node) const {
+  ProbeHomeRequest r;
+  r.node = node;
+  r.direction = 0;
+  if (const auto* a = m_.axis(node)) {
+    if (const auto g = probe_geometry_for_method(a->homing.method)) {
+      r.direction = g->direction;
+      r.switch_rising_edge = g->switch_rising_edge;
+      r.final_direction = g->final_direction;
+    }
+  }
+  return r;
+}
 
 void Master::home_all(std::vector<std::vector<std::uint8_t>> groups,
                       std::optional<std::int8_t> method, Done<HomeAllReport> done) {
-  auto run = std::make_shared<HomeAllRun>(*this, std::move(groups), method, std::move(done));
+  auto run =
+      std::make_shared<HomeAllRun>(*this, std::move(groups), method, false, std::move(done));
+  home_alls_.push_back(run);
+  post([run] { run->start(); });
+}
+
+void Master::home_all_by_touch_probe(std::vector<std::vector<std::uint8_t>> groups,
+                                     Done<HomeAllReport> done) {
+  auto run = std::make_shared<HomeAllRun>(*this, std::move(groups), std::nullopt, true,
+                                          std::move(done));
   home_alls_.push_back(run);
   post([run] { run->start(); });
 }
 
 Master::HomeAllRun::HomeAllRun(Master& master, std::vector<std::vector<std::uint8_t>> groups,
-                               std::optional<std::int8_t> method, Done<HomeAllReport> done)
-    : m_(master), method_(method), done_(std::move(done)) {
+                               std::optional<std::int8_t> method, bool touch_probe,
+                               Done<HomeAllReport> done)
+    : m_(master), method_(method), touch_probe_(touch_probe), done_(std::move(done)) {
   report_.groups = std::move(groups);
 }
 
@@ -409,10 +482,15 @@ void Master::HomeAllRun::start_group() {
     running_.insert(n);
   auto self = shared_from_this();
   for (const auto n : group) {
+    const auto on_done = [self](const AxisHomeReport& report) { self->axis_done(report); };
+    if (touch_probe_) {
+      m_.home_by_touch_probe(probe_request_for_axis(n), on_done);
+      continue;
+    }
     HomeRequest r;
     r.node = n;
     r.method = method_;
-    m_.home(r, [self](const AxisHomeReport& report) { self->axis_done(report); });
+    m_.home(r, on_done);
   }
   if (group.empty()) {
     ++group_;
@@ -452,6 +530,8 @@ void Master::HomeAllRun::finish() {
       if (const auto* a = m_.axis(n)) {
         r.axis = a->name;
         r.method = method_.value_or(a->homing.method);
+        r.procedure =
+            touch_probe_ ? "touch probe" : fmt::format("CiA 402 method {}", r.method);
       }
       r.failure = Failure{FailureKind::Halted, n,
                           fmt::format("{}: not started: home-all stopped after {} failed",

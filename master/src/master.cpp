@@ -28,6 +28,20 @@ std::vector<std::uint8_t> configured_nodes(const cia402::RobotSettings& robot) {
 
 }  // namespace
 
+std::map<std::uint8_t, canopen::od::Identity> expected_identities(
+    const cia402::RobotSettings& robot) {
+  std::map<std::uint8_t, canopen::od::Identity> out;
+  for (const auto& a : robot.axes) {
+    if (!a.vendor_id && !a.product_code)
+      continue;
+    canopen::od::Identity id{};
+    id.vendor_id = a.vendor_id.value_or(0);  // 0: not checked
+    id.product_code = a.product_code.value_or(0);
+    out[a.node] = id;
+  }
+  return out;
+}
+
 std::string AxisHomeReport::summary() const {
   if (complete)
     return "Home complete";
@@ -69,11 +83,21 @@ Master::Master(canopen::Executor& executor, canopen::Bus& bus, cia402::RobotSett
   });
   heartbeat_.on_event([this](const canopen::HeartbeatEvent& e) {
     switch (e.kind) {
-      case canopen::HeartbeatEventKind::Timeout:
+      case canopen::HeartbeatEventKind::Timeout: {
+        // Heartbeats lost on a lossy bus while the TPDOs still come: the node
+        // is alive (a silent node loses its TPDOs first, at lost_after()).
+        const DriveImage* d = image_->drive(e.node);
+        const auto last = d != nullptr ? d->last_update() : std::nullopt;
+        if (last && executor_.now() - *last < image_->lost_after()) {
+          logger_->warn("{}: no heartbeat for {} ms, but its TPDOs come: not lost",
+                        axis_label(e.node), options_.heartbeat_consumer_ms);
+          break;
+        }
         logger_->error("{}: heartbeat lost (no heartbeat for {} ms)", axis_label(e.node),
                        options_.heartbeat_consumer_ms);
         end_watches(e.node, WatchEnd::Lost);
         break;
+      }
       case canopen::HeartbeatEventKind::Recovered:
         logger_->info("{}: heartbeat back ({})", axis_label(e.node), canopen::to_string(e.state));
         break;
@@ -111,6 +135,8 @@ Master::~Master() {
   }
   watches_.clear();
   for (auto& [n, run] : homings_)
+    run->detach();
+  for (auto& [n, run] : probe_homings_)
     run->detach();
   for (auto& run : bring_ups_)
     run->detach();
@@ -151,6 +177,7 @@ canopen::SdoClient& Master::sdo(std::uint8_t node) {
   if (!s.sdo) {
     canopen::SdoClientConfig config;
     config.timeout = options_.sdo_timeout;
+    config.retries = options_.sdo_retries;
     s.sdo = std::make_unique<canopen::SdoClient>(node, logger_, config);
     driver_.add(*s.sdo);
   }
@@ -171,7 +198,8 @@ Failure Master::sdo_failure(const canopen::SdoResult& result, std::string_view w
     } else {
       f.kind = FailureKind::MissingNode;
       f.message =
-          fmt::format("{}: no SDO answer within {}", where, seconds_text(options_.sdo_timeout));
+          fmt::format("{}: no SDO answer within {}{}", where, seconds_text(options_.sdo_timeout),
+                      result.attempts > 1 ? fmt::format(", {} attempts", result.attempts) : "");
       f.hint = fmt::format(
           "check that drive {} is powered, has node-ID {} and is on the bus {} "
           "(`ds402-master scan` lists the nodes that answer)",
@@ -245,6 +273,10 @@ void Master::on_image_update(const ImageUpdate& update) {
   const DriveImage* d = image_->drive(update.node);
   if (d == nullptr)
     return;
+  if (const auto h = homings_.find(update.node); h != homings_.end())
+    h->second->observe(*d);
+  if (const auto p = probe_homings_.find(update.node); p != probe_homings_.end())
+    p->second->observe(*d);
   std::vector<std::uint64_t> satisfied;
   for (const auto& [id, w] : watches_) {
     if (w->node == update.node && w->predicate(*d))
@@ -525,6 +557,18 @@ std::optional<double> Master::position_deg(std::uint8_t node) const {
   if (d == nullptr || !d->has_position())
     return std::nullopt;
   return degrees_of(axis(node), d->position_actual);
+}
+
+std::vector<HomingProgress> Master::homing_progress() const {
+  std::map<std::uint8_t, HomingProgress> by_node = ended_homings_;
+  for (const auto& [n, run] : homings_)
+    by_node[n] = run->progress();
+  for (const auto& [n, run] : probe_homings_)
+    by_node[n] = run->progress();
+  std::vector<HomingProgress> out;
+  for (auto& [n, p] : by_node)
+    out.push_back(std::move(p));
+  return out;
 }
 
 std::optional<canopen::EmcyMessage> Master::last_emcy(std::uint8_t node) const {

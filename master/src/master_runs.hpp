@@ -52,6 +52,8 @@ class Master::HomingRun : public std::enable_shared_from_this<HomingRun> {
   /// Stops the homing with halt (controlword bit 8); the report says Halted with `reason`.
   void halt(std::string reason);
   void detach() { detached_ = true; }
+  HomingProgress progress() const;
+  void observe(const DriveImage& image);
 
  private:
   enum class Phase : std::uint8_t { Prepare, SetMode, Enable, Start, Running, Measure, Finished };
@@ -76,23 +78,96 @@ class Master::HomingRun : public std::enable_shared_from_this<HomingRun> {
   canopen::TimePoint started_{};
   canopen::TimePoint edge_at_{};
   std::optional<std::string> halted_;
+  bool switch_seen_ = false;
+  bool index_seen_ = false;  // bit 12 seen in a TPDO while running
+  bool detached_ = false;
+};
+
+/// Touch-probe homing (Master::home_by_touch_probe; the sequence is in master.hpp).
+class Master::ProbeHomingRun : public std::enable_shared_from_this<ProbeHomingRun> {
+ public:
+  ProbeHomingRun(Master& master, ProbeHomeRequest request, Done<AxisHomeReport> done);
+  void start();
+  /// Stops the axis (halt); the report says Halted with `reason`.
+  void halt(std::string reason);
+  void detach() { detached_ = true; }
+  HomingProgress progress() const;
+  void observe(const DriveImage& image);
+
+ private:
+  enum class Phase : std::uint8_t { Prepare, Search, Approach, Index, Rebase, Finished };
+  using Next = std::function<void()>;
+  using InputsPredicate = std::function<bool(std::uint32_t digital_inputs)>;
+
+  // steps, in order
+  void prepare();
+  void search(std::uint32_t digital_inputs);
+  void approach();
+  void read_edge();
+  void arm_index();
+  void read_index();
+  void rebase(std::int64_t home);
+  void set_position(std::int32_t offset);
+  void restore();
+
+  // motion primitives (profile velocity)
+  void set_mode(std::int8_t mode, Next next);
+  void move(int direction, double speed, Next next);
+  void stop(Next next);
+  void wait_inputs(InputsPredicate until, Next next);
+  void wait_travel(std::int64_t from, std::int64_t distance, Next next);
+  void write_probe(std::uint16_t function, Next next);
+  template <class T>
+  void write(std::uint16_t index, std::uint8_t sub, T value, Next next);
+  template <class T>
+  void read(std::uint16_t index, std::uint8_t sub, std::function<void(T)> next);
+
+  /// Common judgement of a watch's end and of the drive's state; false if the run failed.
+  bool judge(WatchEnd end, std::string_view waiting_for, bool require_enabled = true);
+  canopen::Duration remaining() const;
+  int df() const { return request_.final_direction != 0 ? request_.final_direction : request_.direction; }
+  bool home_switch() const;
+  void fail(Failure failure);
+  void fail_with_fault(FailureKind kind, std::string message, std::string hint);
+  void finish();
+
+  Master& m_;
+  ProbeHomeRequest request_;
+  Done<AxisHomeReport> done_;
+  AxisHomeReport report_;
+  const cia402::AxisSettings* axis_ = nullptr;
+  Phase phase_ = Phase::Prepare;
+  double search_speed_ = 0;
+  double creep_speed_ = 0;
+  double acceleration_ = 0;
+  std::int32_t home_offset_ = 0;
+  std::int64_t period_ = 0;  // P, counts
+  bool entering_ = true;     // E is crossed inactive -> active
+  int moving_ = 0;           // direction of the last move command (0: stopped)
+  std::int64_t edge_ = 0;    // e, 0x6064 units at the latch
+  bool switch_seen_ = false;
+  bool index_seen_ = false;
+  canopen::TimePoint started_{};
+  std::optional<std::string> halted_;
   bool detached_ = false;
 };
 
 class Master::HomeAllRun : public std::enable_shared_from_this<HomeAllRun> {
  public:
   HomeAllRun(Master& master, std::vector<std::vector<std::uint8_t>> groups,
-             std::optional<std::int8_t> method, Done<HomeAllReport> done);
+             std::optional<std::int8_t> method, bool touch_probe, Done<HomeAllReport> done);
   void start();
   void detach() { detached_ = true; }
 
  private:
   void start_group();
+  ProbeHomeRequest probe_request_for_axis(std::uint8_t node) const;
   void axis_done(const AxisHomeReport& report);
   void finish();
 
   Master& m_;
   std::optional<std::int8_t> method_;
+  bool touch_probe_ = false;
   Done<HomeAllReport> done_;
   HomeAllReport report_;
   std::size_t group_ = 0;

@@ -209,8 +209,14 @@ void ProcessImage::fault(std::size_t slot, std::uint8_t tpdo,
   }
   DriveImage& d = drives_[slot];
   timed_out_[slot][tpdo - 1U] = event.active;
-  const bool lost =
-      std::any_of(timed_out_[slot].begin(), timed_out_[slot].end(), [](bool b) { return b; });
+  // Lost only when every TPDO of the node is overdue: each carries the
+  // statusword, so any one of them shows the node alive; one TPDO missing
+  // its deadline is a lost frame or two (event timer refresh), not a lost node.
+  bool lost = true;
+  for (std::size_t k = 0; k < kImageTpdoCount; ++k) {
+    if (kLayout[k].monitored && !timed_out_[slot][k])
+      lost = false;
+  }
   if (lost == d.lost)
     return;
   d.lost = lost;

@@ -3,8 +3,8 @@
 //   ds402-master [--bus URI] [--config FILE] [--json] [--log-level L] COMMAND
 //     scan [--nodes SET] [--timeout MS]      which nodes answer (0x1000, 0x1018, 0x1008)
 //     status                                 CiA 402 state, mode, position, error of each axis
-//     home AXIS | --node N [--method M] [--timeout S]
-//     home-all [--order ORDER] [--method M]  the paper's F8
+//     home AXIS | --node N [--method M] [--timeout S] [--touch-probe [--direction D]]
+//     home-all [--order ORDER] [--method M] [--touch-probe]  the paper's F8
 //     positions                              from the TPDOs, no SDO
 //     sdo read NODE INDEX[:SUB] [--type T]
 //     sdo write NODE INDEX[:SUB] VALUE [--type T]
@@ -18,6 +18,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <charconv>
 #include <cmath>
@@ -53,6 +54,7 @@
 #include "master/drive_errors.hpp"
 #include "master/homing_plan.hpp"
 #include "master/master.hpp"
+#include "progress_display.hpp"
 
 namespace {
 
@@ -147,8 +149,9 @@ struct Session {
   explicit Session(const Context& c) {
     const auto uri = canopen::BusUri::parse(c.bus_uri);
     bus = canopen::open_bus(uri);
-    master = std::make_unique<master::Master>(executor, *bus, c.robot, master::MasterOptions{},
-                                              c.logger);
+    master::MasterOptions options;
+    options.expected_identity = master::expected_identities(c.robot);  // 0x1018 keys of the axes
+    master = std::make_unique<master::Master>(executor, *bus, c.robot, options, c.logger);
     g_executor.store(&executor);
   }
   ~Session() { g_executor.store(nullptr); }
@@ -538,6 +541,7 @@ int cmd_status(const Context& c) {
 json home_json(const master::AxisHomeReport& r) {
   json j{{"node", r.node},
          {"axis", r.axis},
+         {"procedure", r.procedure},
          {"method", r.method},
          {"complete", r.complete},
          {"message", r.summary()},
@@ -566,10 +570,18 @@ json home_json(const master::AxisHomeReport& r) {
   return j;
 }
 
+/// "method  3" (the drive's homing mode) or "touch probe".
+std::string procedure_text(const master::AxisHomeReport& r) {
+  if (r.procedure == "touch probe")
+    return r.procedure;
+  return fmt::format("method {:2}", r.method);
+}
+
 void print_home(const master::AxisHomeReport& r) {
   if (!r.complete) {
-    put(fmt::format("{:6} node {:3}  FAILED  method {:2}  after {:.3f} s: {}", r.axis, r.node,
-                    r.method, std::chrono::duration<double>(r.duration).count(), r.failure.text()));
+    put(fmt::format("{:6} node {:3}  FAILED  {}  after {:.3f} s: {}", r.axis, r.node,
+                    procedure_text(r), std::chrono::duration<double>(r.duration).count(),
+                    r.failure.text()));
     return;
   }
   std::string distance = "switch-to-index distance: not measured (method without index)";
@@ -579,20 +591,62 @@ void print_home(const master::AxisHomeReport& r) {
                     r.index_distance->distance, 100.0 * r.index_distance->fraction_of_period);
   }
   put(fmt::format(
-      "{:6} node {:3}  Home complete  method {:2}  {:.3f} s  home {} counts = {:.4f} deg  now at "
+      "{:6} node {:3}  Home complete  {}  {:.3f} s  home {} counts = {:.4f} deg  now at "
       "{} "
       "counts = {:.4f} deg  {}",
-      r.axis, r.node, r.method, std::chrono::duration<double>(r.duration).count(),
+      r.axis, r.node, procedure_text(r), std::chrono::duration<double>(r.duration).count(),
       r.home_offset_counts, r.home_offset_deg, r.position_counts, r.position_deg, distance));
   if (r.index_distance && r.index_distance->too_close) {
     put(fmt::format("{:6} node {:3}  WARNING: {}", r.axis, r.node, r.index_distance->warning));
   }
 }
 
+/// While homing on a terminal, the live per-axis display (progress_display.hpp)
+/// takes the log lines too when stderr is the terminal as well.
+class LiveDisplay {
+ public:
+  LiveDisplay(const Context& c, Session& s, const std::vector<std::uint8_t>& nodes)
+      : logger_(c.logger) {
+    if (c.json || isatty(STDOUT_FILENO) == 0)
+      return;
+    display_ = std::make_unique<ds402_master::ProgressDisplay>(*s.master, nodes, stdout);
+    if (isatty(STDERR_FILENO) != 0) {
+      for (auto& sink : logger_->sinks()) {
+        silenced_.emplace_back(sink, sink->level());
+        sink->set_level(spdlog::level::off);
+      }
+      logger_->sinks().push_back(display_->log_sink());
+    }
+    display_->start();
+  }
+  ~LiveDisplay() {
+    if (!display_)
+      return;
+    display_->stop();
+    auto& sinks = logger_->sinks();
+    sinks.erase(std::remove(sinks.begin(), sinks.end(), display_->log_sink()), sinks.end());
+    for (auto& [sink, level] : silenced_)
+      sink->set_level(level);
+  }
+  LiveDisplay(const LiveDisplay&) = delete;
+  LiveDisplay& operator=(const LiveDisplay&) = delete;
+
+ private:
+  std::shared_ptr<spdlog::logger> logger_;
+  std::unique_ptr<ds402_master::ProgressDisplay> display_;
+  std::vector<std::pair<std::shared_ptr<spdlog::sinks::sink>, spdlog::level::level_enum>>
+      silenced_;
+};
+
 /// Runs `op` and, on a signal, halts the homings and gives the frames time to leave.
 template <class Report, class Start>
-std::optional<Report> run_homing(Session& s, const std::vector<std::uint8_t>& nodes, Start start) {
-  auto report = s.run<Report>(start);
+std::optional<Report> run_homing(const Context& c, Session& s,
+                                 const std::vector<std::uint8_t>& nodes, Start start) {
+  std::optional<Report> report;
+  {
+    LiveDisplay display(c, s, nodes);
+    report = s.run<Report>(start);
+  }
   if (!report) {
     for (const auto n : nodes)
       s.master->halt(n, "interrupted by a signal");
@@ -603,8 +657,37 @@ std::optional<Report> run_homing(Session& s, const std::vector<std::uint8_t>& no
   return report;
 }
 
+/// --direction: +1, -1, positive, negative (or + / -).
+std::optional<int> parse_direction(const std::string& text) {
+  if (text == "+1" || text == "1" || text == "+" || text == "positive")
+    return 1;
+  if (text == "-1" || text == "-" || text == "negative")
+    return -1;
+  return std::nullopt;
+}
+
+/// The touch-probe request for `axis`: the geometry of `method` (3-14), the
+/// search direction of --direction if given.
+std::optional<master::ProbeHomeRequest> probe_request(const cia402::AxisSettings& axis,
+                                                      std::int8_t method,
+                                                      std::optional<int> direction) {
+  master::ProbeHomeRequest r;
+  r.node = axis.node;
+  if (const auto g = master::probe_geometry_for_method(method)) {
+    r.direction = direction.value_or(g->direction);
+    r.switch_rising_edge = g->switch_rising_edge;
+    r.final_direction = g->final_direction;
+    return r;
+  }
+  if (!direction)
+    return std::nullopt;
+  r.direction = *direction;  // near edge, crossed and the index searched in the search direction
+  return r;
+}
+
 int cmd_home(const Context& c, const std::string& axis_name, std::optional<int> node_option,
-             std::optional<int> method, std::optional<double> timeout_s) {
+             std::optional<int> method, std::optional<double> timeout_s, bool touch_probe,
+             const std::optional<std::string>& direction_text) {
   const cia402::AxisSettings* axis = nullptr;
   if (node_option)
     axis = c.robot.axis_by_node(static_cast<std::uint8_t>(*node_option));
@@ -621,6 +704,28 @@ int cmd_home(const Context& c, const std::string& axis_name, std::optional<int> 
         "--method {} is not a CiA 402 homing method; use 1-14, 17-30, 33-35 or 37", *method));
     return kExitBadArguments;
   }
+  std::optional<int> direction;
+  if (direction_text) {
+    direction = parse_direction(*direction_text);
+    if (!direction || !touch_probe) {
+      print_error(direction ? "--direction goes with --touch-probe"
+                            : fmt::format("--direction {}: give +1 (positive) or -1 (negative)",
+                                          *direction_text));
+      return kExitBadArguments;
+    }
+  }
+  std::optional<master::ProbeHomeRequest> probe;
+  if (touch_probe) {
+    const auto m = static_cast<std::int8_t>(method.value_or(axis->homing.method));
+    probe = probe_request(*axis, m, direction);
+    if (!probe) {
+      print_error(fmt::format(
+          "--touch-probe: method {} of axis {} has no touch-probe form; give --method 3-14 (a "
+          "switch + index method) or --direction +1/-1",
+          m, axis->name));
+      return kExitBadArguments;
+    }
+  }
   Session s(c);
   const auto up =
       s.run<master::BringUpReport>([&](auto done) { s.master->bring_up({axis->node}, done); });
@@ -636,8 +741,14 @@ int cmd_home(const Context& c, const std::string& axis_name, std::optional<int> 
     request.timeout =
         std::chrono::duration_cast<canopen::Duration>(std::chrono::duration<double>(*timeout_s));
   }
-  const auto r = run_homing<master::AxisHomeReport>(
-      s, {axis->node}, [&](auto done) { s.master->home(request, done); });
+  if (probe)
+    probe->timeout = request.timeout;
+  const auto r = run_homing<master::AxisHomeReport>(c, s, {axis->node}, [&](auto done) {
+    if (probe)
+      s.master->home_by_touch_probe(*probe, done);
+    else
+      s.master->home(request, done);
+  });
   if (!r)
     return interrupted(c);
   if (c.json)
@@ -650,7 +761,7 @@ int cmd_home(const Context& c, const std::string& axis_name, std::optional<int> 
 }
 
 int cmd_home_all(const Context& c, const std::optional<std::string>& order,
-                 std::optional<int> method) {
+                 std::optional<int> method, bool touch_probe) {
   std::vector<std::vector<std::uint8_t>> groups;
   try {
     groups = master::home_groups(c.robot, order);
@@ -663,6 +774,23 @@ int cmd_home_all(const Context& c, const std::optional<std::string>& order,
         "--method {} is not a CiA 402 homing method; use 1-14, 17-30, 33-35 or 37", *method));
     return kExitBadArguments;
   }
+  if (touch_probe && method) {
+    print_error("home-all --touch-probe takes each axis's configured method (3-14); leave out "
+                "--method, or home the axes one by one with `home AXIS --touch-probe --method M`");
+    return kExitBadArguments;
+  }
+  if (touch_probe) {
+    for (const auto& a : c.robot.axes) {
+      if (!master::probe_geometry_for_method(a.homing.method)) {
+        print_error(fmt::format("home-all --touch-probe: axis {} is configured with method {}, "
+                                "which has no touch-probe form; configure a switch + index "
+                                "method (3-14), or home it with `home {} --touch-probe "
+                                "--direction D`",
+                                a.name, a.homing.method, a.name));
+        return kExitBadArguments;
+      }
+    }
+  }
   Session s(c);
   const auto up = s.run<master::BringUpReport>([&](auto done) { s.master->bring_up({}, done); });
   if (!up)
@@ -674,8 +802,12 @@ int cmd_home_all(const Context& c, const std::optional<std::string>& order,
     all.insert(all.end(), g.begin(), g.end());
   const std::optional<std::int8_t> m =
       method ? std::optional<std::int8_t>(static_cast<std::int8_t>(*method)) : std::nullopt;
-  const auto r = run_homing<master::HomeAllReport>(
-      s, all, [&](auto done) { s.master->home_all(groups, m, done); });
+  const auto r = run_homing<master::HomeAllReport>(c, s, all, [&](auto done) {
+    if (touch_probe)
+      s.master->home_all_by_touch_probe(groups, done);
+    else
+      s.master->home_all(groups, m, done);
+  });
   if (!r)
     return interrupted(c);
   if (c.json) {
@@ -1048,7 +1180,8 @@ int main(int argc, char** argv) {
       app.add_subcommand("status", "CiA 402 state, mode, position and error code of every axis");
 
   auto* home =
-      app.add_subcommand("home", "bring up one axis and home it with the drive's homing mode");
+      app.add_subcommand("home", "bring up one axis and home it with the drive's homing mode "
+                                 "(or by touch probe)");
   std::string home_axis;
   std::optional<int> home_node;
   std::optional<int> home_method;
@@ -1061,6 +1194,14 @@ int main(int argc, char** argv) {
   home->add_option("--timeout", home_timeout,
                    "homing time-out, s (default: from travel and homing speeds)")
       ->check(CLI::Range(0.001, 86400.0));
+  bool home_touch_probe = false;
+  std::optional<std::string> home_direction;
+  home->add_flag("--touch-probe", home_touch_probe,
+                 "home by the master: profile velocity to the home switch, touch probe 1 on the "
+                 "index, the same home as the (configured or --method) switch + index method 3-14");
+  home->add_option("--direction", home_direction,
+                   "with --touch-probe: search direction toward the home switch, +1 or -1 "
+                   "(default: the method's)");
 
   auto* home_all =
       app.add_subcommand("home-all", "bring up every axis and home them all (the paper's F8)");
@@ -1072,6 +1213,9 @@ int main(int argc, char** argv) {
       "else all together)");
   home_all->add_option("--method", all_method, "homing method for every axis")
       ->check(CLI::Range(-128, 127));
+  bool all_touch_probe = false;
+  home_all->add_flag("--touch-probe", all_touch_probe,
+                     "home each axis by touch probe, where its configured method (3-14) homes");
 
   auto* positions =
       app.add_subcommand("positions", "axis positions from the TPDOs (no SDO, no NMT)");
@@ -1145,9 +1289,10 @@ int main(int argc, char** argv) {
     if (status->parsed())
       return cmd_status(c);
     if (home->parsed())
-      return cmd_home(c, home_axis, home_node, home_method, home_timeout);
+      return cmd_home(c, home_axis, home_node, home_method, home_timeout, home_touch_probe,
+                      home_direction);
     if (home_all->parsed())
-      return cmd_home_all(c, order, all_method);
+      return cmd_home_all(c, order, all_method, all_touch_probe);
     if (positions->parsed())
       return cmd_positions(c);
     if (sdo_read->parsed())

@@ -91,3 +91,22 @@ TEST_CASE("robot config: the built-in defaults are the paper's five axes", "[con
   CHECK_FALSE(cia402::is_standard_homing_method(36));
   CHECK_FALSE(cia402::is_standard_homing_method(16));
 }
+
+TEST_CASE("robot config: the 0x1018 identity a drive must report, per axis", "[config]") {
+  const auto robot = parse(R"(
+[[axis]]
+node = 1
+vendor_id = 0x000000AB
+product_code = 0x00000402
+
+[[axis]]
+node = 2
+)");
+  CHECK(robot.axes[0].vendor_id == 0xABU);
+  CHECK(robot.axes[0].product_code == 0x402U);
+  CHECK_FALSE(robot.axes[1].vendor_id);
+  CHECK_FALSE(robot.axes[1].product_code);
+  CHECK(error_of("[[axis]]\nnode = 1\nvendor_id = 0\n").find("robot.toml:3: axis[0].vendor_id") == 0);
+  CHECK(error_of("[[axis]]\nnode = 1\nproduct_code = 0x100000000\n").find("axis[0].product_code") !=
+        std::string::npos);
+}

@@ -68,10 +68,11 @@ struct RigOptions {
   std::function<void(emulator::RobotSetup&)> tweak_drives;   ///< what the drives are (physics)
   std::function<void(cia402::RobotSettings&)> tweak_master;  ///< what the master is told
   master::MasterOptions master{};
+  canopen::SimBusOptions bus{};  ///< bit rate and seeded fault injection of the sim: bus
 };
 
 struct Rig {
-  explicit Rig(RigOptions options = {}) : bus(executor) {
+  explicit Rig(RigOptions options = {}) : bus(executor, options.bus) {
     auto [l, s] = test_support::capturing_logger("master");
     logger = l;
     sink = s;

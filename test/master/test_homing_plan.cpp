@@ -3,11 +3,13 @@
 // process image decoding TPDO frames.
 
 #include <catch2/catch.hpp>
+#include <type_traits>
 
 #include "canopen/frame.hpp"
 #include "canopen/service_driver.hpp"
 #include "canopen/sim_bus.hpp"
 #include "canopen/sim_executor.hpp"
+#include "cia402/homing_errors.hpp"
 #include "emulator/homing_engine.hpp"
 #include "master/drive_errors.hpp"
 #include "master/homing_plan.hpp"
@@ -92,19 +94,19 @@ TEST_CASE("home-all groups: --order, then the configuration's groups, then all t
 
 TEST_CASE("drive error codes read as words, every homing error of the drive included",
           "[master][402]") {
-  using emulator::HomingError;
-  for (const auto e :
-       {HomingError::NoHomingMethod, HomingError::MethodNotSupported,
-        HomingError::InvalidParameters, HomingError::LimitSwitchNotUsedByMethod,
-        HomingError::BothLimitSwitchesActive, HomingError::SwitchNotFoundAfterReversal,
-        HomingError::SwitchNotFoundWithinTravel, HomingError::IndexNotFound,
-        HomingError::FollowingError}) {
+  // The drive's codes (emulator::HomingError is cia402::HomingError: one table).
+  static_assert(std::is_same_v<emulator::HomingError, cia402::HomingError>);
+  for (const auto e : cia402::kHomingErrors) {
     const auto code = static_cast<std::uint16_t>(e);
     INFO("code 0x" << std::hex << code);
     CHECK(master::is_homing_error_code(code));
     REQUIRE(master::drive_error_name(code));
-    CHECK_THAT(std::string(*master::drive_error_name(code)), Catch::StartsWith("homing error"));
+    CHECK(std::string(*master::drive_error_name(code)) ==
+          "homing error: " + std::string(cia402::to_string(e)));
   }
+  CHECK_FALSE(master::is_homing_error_code(0xFF00));
+  CHECK_FALSE(master::is_homing_error_code(0xFF0A));
+  CHECK(cia402::homing_error_of_code(0xFF08) == cia402::HomingError::IndexNotFound);
   CHECK(master::describe_drive_error(0x8611) ==
         "0x8611 following error (|0x60F4| above 0x6065 for longer than 0x6066)");
   CHECK(master::describe_drive_error(0xFF04) ==
@@ -159,9 +161,9 @@ TEST_CASE(
   CHECK_FALSE(image.drive(2)->has_position());
   CHECK(image.drive(3) == nullptr);
 
-  // No more PDOs from node 7: lost 300 ms after its first silent TPDO (TPDO1);
-  // back once both monitored TPDOs come again.
-  const canopen::TimePoint last = *d->last_received[0];
+  // No more PDOs from node 7: lost 300 ms after the last of its monitored
+  // TPDOs (TPDO2); back with the first TPDO that comes again.
+  const canopen::TimePoint last = *d->last_received[1];
   executor.run_for(1s);
   REQUIRE(lost.size() == 1);
   CHECK(lost[0].node == 7);
@@ -170,11 +172,17 @@ TEST_CASE(
   CHECK(d->lost);
   REQUIRE_FALSE(drive_end->send(canopen::Frame::make(0x287, {0x37, 0x16, 0x00, 0x00, 0x00, 0x00})));
   executor.run_for(10ms);
-  CHECK(lost.size() == 1);  // TPDO1 still silent
-  REQUIRE_FALSE(drive_end->send(canopen::Frame::make(0x187, {0x37, 0x16, 0x06})));
-  executor.run_for(10ms);
   REQUIRE(lost.size() == 2);
   CHECK_FALSE(lost[1].lost);
+  CHECK_FALSE(d->lost);
+  // One monitored TPDO overdue while the other comes (lost frames, each
+  // carries the statusword) is not a lost node.
+  for (int i = 0; i < 10; ++i) {
+    executor.run_for(100ms);
+    REQUIRE_FALSE(drive_end->send(canopen::Frame::make(0x287, {0x37, 0x16, 0x00, 0x00, 0x00, 0x00})));
+  }
+  executor.run_for(10ms);
+  CHECK(lost.size() == 2);
   CHECK_FALSE(d->lost);
   CHECK(d->position_actual == 0);
   image.remove_from(driver);

@@ -285,4 +285,84 @@ TEST_CASE("node lost during homing: no TPDO for 3 event timers", "[master][e2e][
   const auto r = rig.home(request);
   REQUIRE(r.failure.kind == FailureKind::NodeLost);
   CHECK(r.duration <= 800ms + 300ms + 10ms);
+  CHECK_THAT(r.failure.message, Catch::Contains("node 1 (x): lost during homing"));
+  CHECK_FALSE(r.failure.hint.empty());
+  // The drive went on homing on its own (NMT stopped silences PDOs, not the
+  // application) and refuses 0x6098 while it does (0x08000022): the master
+  // does not interrupt a procedure it lost contact with (docs/FAULTS.md).
+  rig.executor.run_until([&] { return !rig.robot->drive(1).device().firmware().homing().running(); },
+                         rig.executor.now() + 60s);
+  const auto up = rig.bring_up({1});  // reset communication, start again
+  INFO(up.failure.text());
+  REQUIRE_FALSE(up.failure);
+  const auto again = rig.home(request);
+  INFO(again.failure.text());
+  CHECK(again.complete);
+}
+
+TEST_CASE("bring-up: the 0x1018 identity of the configuration is checked, a mismatch named",
+          "[master][e2e]") {
+  cia402::RobotSettings settings = test_master::paper_setup().settings;
+  REQUIRE(settings.axes[0].product_code == 0x402U);  // examples/robot.toml: the emulated drive's
+  {
+    RigOptions options;
+    options.emulated = {1};
+    options.master.expected_identity = master::expected_identities(settings);
+    REQUIRE(options.master.expected_identity.at(1).product_code == 0x402U);
+    CHECK(options.master.expected_identity.at(1).vendor_id == 0U);  // not configured: not checked
+    Rig rig(options);
+    const auto report = rig.bring_up({1});
+    INFO(report.failure.text());
+    CHECK_FALSE(report.failure);
+  }
+  settings.axes[0].product_code = 0x1234;
+  RigOptions options;
+  options.emulated = {1};
+  options.master.expected_identity = master::expected_identities(settings);
+  Rig rig(options);
+  const auto report = rig.bring_up({1});
+  REQUIRE(report.failure.kind == FailureKind::WrongDevice);
+  CHECK(report.failure.node == 1);
+  CHECK_THAT(report.failure.message,
+             Catch::Contains("node 1 (x): product code (0x1018:02) is 0x00000402, the "
+                             "configuration expects 0x00001234"));
+  CHECK_THAT(report.failure.hint, Catch::Contains("product_code"));
+}
+
+TEST_CASE("statusword bit 15 position referenced: homed in every mode, lost with a reset",
+          "[master][e2e][homing][402]") {
+  RigOptions options;
+  options.emulated = {1};
+  Rig rig(options);
+  REQUIRE_FALSE(rig.bring_up({1}).failure);
+  auto& device = rig.robot->drive(1).device();
+  CHECK((device.statusword() & 0x8000) == 0);  // not homed since power-on
+  master::HomeRequest request;
+  request.node = 1;
+  REQUIRE(rig.home(request).complete);
+  CHECK((device.statusword() & 0x8000) != 0);
+  // Profile velocity: bits 12/13 mean something else, bit 15 still says homed.
+  auto done = rig.run<master::Failure>([&](auto d) {
+    rig.master->sdo_write(1, 0x6060, 0, {0x03}, [d](const canopen::SdoResult& r) {
+      d(r ? master::Failure{} : master::Failure{FailureKind::SdoFailed, 1, "0x6060", ""});
+    });
+  });
+  REQUIRE(done);
+  REQUIRE_FALSE(*done);
+  rig.executor.run_for(300ms);
+  auto status = rig.run<std::vector<master::NodeStatus>>(
+      [&](auto d) { rig.master->status(d); });
+  REQUIRE(status);
+  CHECK((*status)[0].mode_display == 3);
+  CHECK((*status)[0].homed);
+  const auto* image = rig.master->image().drive(1);
+  CHECK(master::statusword_homed(image->statusword, image->mode_display));
+  // NMT reset node: the position is no longer referenced.
+  rig.master->nmt(canopen::NmtCommand::ResetNode, 1);
+  rig.executor.run_for(500ms);
+  CHECK((device.statusword() & 0x8000) == 0);
+  status = rig.run<std::vector<master::NodeStatus>>([&](auto d) { rig.master->status(d); });
+  REQUIRE(status);
+  CHECK((*status)[0].answered);
+  CHECK_FALSE((*status)[0].homed);
 }

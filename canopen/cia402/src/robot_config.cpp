@@ -56,6 +56,12 @@ AxisSettings read_axis(ConfigTable& t, std::size_t position) {
   if (a.travel_min_deg >= a.travel_max_deg) {
     t.fail("travel_max_deg", fmt::format("must be greater than travel_min_deg ({})", a.travel_min_deg));
   }
+  // 0x1018 identity; vendor-ID 0 means "unassigned" in CiA 301 and would not be checked.
+  constexpr std::int64_t kU32Max = 0xFFFF'FFFF;
+  if (t.contains("vendor_id")) a.vendor_id = static_cast<std::uint32_t>(t.integer("vendor_id", 0, 1, kU32Max));
+  if (t.contains("product_code")) {
+    a.product_code = static_cast<std::uint32_t>(t.integer("product_code", 0, 1, kU32Max));
+  }
   if (auto homing = t.table("homing")) a.homing = read_homing(*homing, a.homing);
   for (auto key : kPhysicsTables) t.ignore(key);
   t.finish();

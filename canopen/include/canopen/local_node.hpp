@@ -188,6 +188,17 @@ class LocalNode final : public Service {
   void restore(bool communication_area);
   void mirror_emcy();
 
+  // What mirror_emcy() last wrote into 0x1001 / 0x1003: while the EMCY producer
+  // still shows it and no one changed those entries since (a subscription
+  // clears `valid`), the OD is in step and mirror_emcy() has nothing to do.
+  struct EmcyMirror {
+    bool valid = false;
+    std::uint8_t error_register = 0;
+    std::vector<std::uint32_t> history;  // sub 1 (newest) first
+  };
+  bool emcy_mirrored() const;
+  void mirror_emcy_entries();
+
   ObjectDictionary& dict_;
   std::uint8_t node_id_;
   LocalNodeConfig config_;
@@ -208,6 +219,7 @@ class LocalNode final : public Service {
   std::vector<Entry*> communication_entries_;  // 0x1000..0x1FFF
   std::vector<Entry*> application_entries_;    // everything else
   OdSubscriptions subscriptions_;
+  EmcyMirror emcy_mirror_;
   std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);  // the OD's hooks outlive the node
 
   ResetHandler on_reset_;

@@ -113,6 +113,27 @@ class Axis {
 
   const AxisConfig& config() const { return config_; }
 
+  /// The encoder interface's index check (hardware, as a drive's encoder
+  /// interface does it): every index pulse must come at the same count, modulo
+  /// the counts per revolution, as the first one since power-on (or since
+  /// acknowledge_encoder_error()), within the index width + 1 count (the edge
+  /// seen moving the other way lies one width further). A pulse elsewhere
+  /// latches the error: how many counts it was off (in -P/2..P/2). A jump of a
+  /// multiple of P, or one below the tolerance, cannot be seen this way.
+  std::optional<std::int64_t> encoder_error() const { return encoder_error_; }
+  /// Clears the error (the firmware has reported it); the next index pulse is
+  /// the new reference.
+  void acknowledge_encoder_error();
+
+  // ---- fault injection (tests) -------------------------------------------
+
+  /// An encoder count jump (noise on the A/B lines, a burst of lost counts):
+  /// from now on the count, and every count latched at an edge, reads `counts`
+  /// more than the shaft's angle gives. The true motion is not disturbed (the
+  /// model's ideal servo follows the demand); the index check finds the jump
+  /// at the next index pulse.
+  void inject_count_jump(std::int64_t counts);
+
   // ---- truth side (tests, accuracy study) --------------------------------
 
   AxisTruth truth() const;
@@ -140,6 +161,7 @@ class Axis {
   void emit(std::vector<EdgeEvent>& events, double t, Signal signal, bool level, int direction,
             double x, double velocity);
   void log_truth(double t, TruthSignal signal, bool active, int direction, double x);
+  void check_index(std::int64_t count);
   double actual_at(double demand_position) const;
 
   AxisConfig config_;
@@ -165,6 +187,9 @@ class Axis {
   std::int64_t index_window_ = 0;  // k of the window we are in while index_on_
   bool home_input_ = false;
   int following_error_side_ = 0;  // 0 inside the window, +1 / -1 beyond
+  std::int64_t count_jump_ = 0;                   // injected (inject_count_jump)
+  std::optional<std::int64_t> index_reference_;   // count mod P of the reference index pulse
+  std::optional<std::int64_t> encoder_error_;     // latched by check_index
 
   std::vector<TruthEdge> truth_edges_;
 };

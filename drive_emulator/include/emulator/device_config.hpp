@@ -82,6 +82,7 @@ enum class Tpdo3Content : std::uint8_t {
 enum class DeviceErrorCode : std::uint16_t {
   FollowingError = 0x8611,  ///< CiA 402: |0x60F4| > 0x6065 for longer than 0x6066
   ReferenceLimit = 0x8612,  ///< CiA 402: a limit switch reached (LimitSwitchReaction::Fault)
+  IncrementalSensor1Fault = 0x7305,  ///< CiA 402: the encoder's index check failed (Axis::encoder_error)
 };
 
 /// The default PDO communication parameters written into 0x1400.. / 0x1800...

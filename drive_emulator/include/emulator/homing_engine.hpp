@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "canopen/time.hpp"
+#include "cia402/homing_errors.hpp"
 #include "emulator/homing_method.hpp"
 #include "emulator/sensor_events.hpp"
 
@@ -33,23 +34,10 @@ class logger;
 
 namespace emulator {
 
-/// Homing errors, written to 0x603F (error code). CiA 402 does not
-/// standardise them; these are manufacturer-specific codes (0xFF00-0xFFFF),
-/// one per cause of reference section 5.4.
-enum class HomingError : std::uint16_t {
-  None = 0x0000,
-  NoHomingMethod = 0xFF01,              ///< start with 0x6098 = 0
-  MethodNotSupported = 0xFF02,          ///< reserved, manufacturer-specific or not offered
-  InvalidParameters = 0xFF03,           ///< 0x6099:1, 0x6099:2 or 0x609A is 0
-  LimitSwitchNotUsedByMethod = 0xFF04,  ///< a limit the method does not use became active
-  BothLimitSwitchesActive = 0xFF05,
-  SwitchNotFoundAfterReversal = 0xFF06,  ///< far limit reached after a cam search reversal
-  SwitchNotFoundWithinTravel = 0xFF07,   ///< search travel exhausted
-  IndexNotFound = 0xFF08,                ///< no index within the search distance after E
-  FollowingError = 0xFF09,               ///< blocked (end stop) during homing
-};
-
-std::string_view to_string(HomingError error);
+/// Homing errors, written to 0x603F (error code) and sent as EMCY: the
+/// manufacturer-specific codes 0xFF01..0xFF09 of cia402/homing_errors.hpp (one
+/// per cause of reference section 5.4); cia402::to_string names them.
+using HomingError = cia402::HomingError;
 
 /// Where the procedure stands; `status_bits` maps it onto 0x6041 bits 13, 12, 10.
 enum class HomingState : std::uint8_t {
@@ -63,13 +51,6 @@ enum class HomingState : std::uint8_t {
 };
 
 std::string_view to_string(HomingState state);
-
-/// 0x6041 bits of homing mode.
-enum class HomingStatusword : std::uint16_t {
-  TargetReached = 1U << 10,
-  HomingAttained = 1U << 12,
-  HomingError = 1U << 13,
-};
 
 /// Homing objects, in drive units (counts, counts/s, counts/s²).
 struct HomingParameters {

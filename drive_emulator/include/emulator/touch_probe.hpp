@@ -19,27 +19,14 @@
 #include <array>
 #include <cstdint>
 
+#include "cia402/touch_probe_bits.hpp"
 #include "emulator/sensor_events.hpp"
 
 namespace emulator {
 
-enum class TouchProbeFunction : std::uint16_t {
-  Enable = 1U << 0,
-  Continuous = 1U << 1,
-  SourceMask = 3U << 2,
-  SourceDigitalInput = 0U << 2,
-  SourceIndex = 1U << 2,
-  SourceFrom60D0 = 2U << 2,
-  SourceReserved = 3U << 2,
-  RisingEdge = 1U << 4,
-  FallingEdge = 1U << 5,
-};
-
-enum class TouchProbeStatus : std::uint16_t {
-  Enabled = 1U << 0,
-  RisingEdgeStored = 1U << 1,
-  FallingEdgeStored = 1U << 2,
-};
+/// The 0x60B8 / 0x60B9 bits (TP1 layout), shared with the master.
+using TouchProbeFunction = cia402::TouchProbeFunction;
+using TouchProbeStatus = cia402::TouchProbeStatus;
 
 /// Values of 0x60D0:1/2 this drive accepts (manufacturer-defined list; these
 /// follow Beckhoff AX8000). 6 (software zero impulse) is not offered.

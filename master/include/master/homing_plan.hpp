@@ -30,6 +30,18 @@ canopen::Duration homing_timeout(const cia402::AxisSettings& axis, std::int8_t m
 inline constexpr double kHomingTimeoutFactor = 1.25;
 inline constexpr canopen::Duration kHomingTimeoutFixed = std::chrono::seconds(2);
 
+/// The touch-probe homing (Master::home_by_touch_probe) that homes where CiA
+/// 402 method `method` does, for the switch + index methods 3-14: the search
+/// direction, the edge and Df of the method's table (reference 2.2, 2.3).
+/// Cam methods 7-14 search only in D0: the master does not reverse at a limit.
+/// nullopt for every other method.
+struct ProbeGeometry {
+  int direction = +1;
+  bool switch_rising_edge = true;
+  int final_direction = +1;
+};
+std::optional<ProbeGeometry> probe_geometry_for_method(std::int8_t method);
+
 /// Whether `method` may run to a limit switch and search back (cam switch methods 7-14, 23-30).
 bool homing_method_may_reverse(std::int8_t method);
 /// Whether `method` homes on an index pulse (1-14, 33, 34).

@@ -35,6 +35,31 @@
 //   drive's switch-to-index measurement 0x2000 are read; the drive stays in
 //   Operation enabled, mode 6. On a time-out the homing is interrupted (0x0F).
 //
+// Touch-probe homing (home_by_touch_probe, reference section 7), all in
+// profile velocity (0x6060 = 3; 0x60FF; stops with halt, controlword bit 8,
+// standstill = statusword bit 10 with halt), the home switch watched in 0x60FD
+// (TPDO3):
+//   1. if the switch is inactive, search at `search_velocity` in `direction`
+//      until it is active, stop (and creep back onto it if the stop overran a
+//      narrow cam); a limit switch on the way is a failure;
+//   2. at `creep_velocity`: if E is entered moving Df, first leave the switch
+//      through E moving -Df and stop; touch probe 1 (its digital input = the
+//      home switch) armed on E's transition (single); cross E moving Df;
+//      0x60BA / 0x60BB = e, the exact position of E;
+//   3. touch probe 1 re-armed on the index (source 01, rising edge, single),
+//      still moving Df; once the axis is one index period past the arming
+//      point, 0x60B9 bit 1 and 0x60BA = z. The master arms the index probe a
+//      PDO + SDO latency after E, so an index between E and the arming is
+//      missed: the home h is the first of z, z - P Df, ... after e (P = the
+//      index period of the configuration), which the drive's own method would
+//      latch (the equivalence is tested for every switch geometry);
+//   4. stop; at standstill C = 0x6064, and the drive sets the position
+//      without moving: 0x607C = C - h + home_offset, homing method 37
+//      (current position, reference 2.4) in mode 6, so that h reads
+//      home_offset; 0x607C and 0x6098 are then written back to the
+//      configuration's values and touch probe 1 is switched off.
+// The drive ends in Operation enabled, mode 6, homed.
+//
 // Home-all: the groups of homing_plan.hpp's home_groups(), one after the
 // other, the axes of a group together. When one axis fails, the others of its
 // group are halted (controlword bit 8) and later groups are not started.
@@ -69,6 +94,10 @@ namespace master {
 struct MasterOptions {
   canopen::Duration boot_up_timeout = std::chrono::seconds(5);
   canopen::Duration sdo_timeout = std::chrono::milliseconds(500);
+  /// An SDO transfer that times out is issued again this many times (after its
+  /// abort) before the operation fails; every transfer the master makes is safe
+  /// to repeat (canopen/sdo_client.hpp says which are).
+  unsigned sdo_retries = 3;
   /// Each CiA 402 state transition (and the mode change) must show in a TPDO within this.
   canopen::Duration state_timeout = std::chrono::seconds(1);
   /// After NMT start, the first TPDO1 and TPDO2 of each node must come within this.
@@ -82,6 +111,11 @@ struct MasterOptions {
   /// Identities to check in bring-up (vendor-ID and product code; 0 = not checked).
   std::map<std::uint8_t, canopen::od::Identity> expected_identity{};
 };
+
+/// MasterOptions::expected_identity from the axes' vendor_id / product_code
+/// keys (robot_config.hpp); an axis with neither is not in the map.
+std::map<std::uint8_t, canopen::od::Identity> expected_identities(
+    const cia402::RobotSettings& robot);
 
 /// What bring-up learned about one node.
 struct NodeBringUp {
@@ -106,11 +140,48 @@ struct HomeRequest {
   std::optional<canopen::Duration> timeout;  ///< instead of homing_timeout()
 };
 
+/// Master-driven homing on the home switch gated by the index pulse, with
+/// touch probe 1 (0x60B8..0x60BB) instead of the drive's homing mode; see
+/// Master::home_by_touch_probe(). probe_request_for_method() (homing_plan.hpp)
+/// gives the request that homes where CiA 402 method 3..14 does.
+///
+/// The home switch region lies ahead when the axis moves in `direction`. Seen
+/// moving that way, the switch has a near edge (where it becomes active: the
+/// rising edge) and, for a cam, a far edge (where it releases: the falling
+/// edge). E is the edge `switch_rising_edge` selects, crossed moving
+/// `final_direction` (Df); the home is the first index pulse after E in Df.
+/// Method 3 (positive switch, Df = -) is {+1, rising, -1}; method 10 (cam,
+/// upper edge, Df = +) is {+1, falling, +1}.
+struct ProbeHomeRequest {
+  std::uint8_t node = 0;
+  /// Search direction toward the home switch: +1 (positive) or -1 (negative).
+  int direction = +1;
+  /// Drive units/s (counts/s); default: the configuration's 0x6099:1.
+  std::optional<double> search_velocity;
+  /// Speed of the final crossing of E and the index search; default 0x6099:2.
+  std::optional<double> creep_velocity;
+  /// Which home-switch edge, as seen moving in `direction`, gates the index:
+  /// true = the near edge (the switch becomes active), false = the far edge
+  /// of a cam (it releases).
+  bool switch_rising_edge = true;
+  /// Df, the direction of the final crossing and of the index search
+  /// (+1 / -1); 0 = `direction`.
+  int final_direction = 0;
+  /// Profile acceleration and deceleration (0x6083, 0x6084, written and left
+  /// so); default: the configuration's 0x609A.
+  std::optional<double> acceleration;
+  /// What the home (the latched index) reads after homing; default: the configuration's 0x607C.
+  std::optional<std::int32_t> home_offset;
+  std::optional<canopen::Duration> timeout;  ///< instead of homing_timeout() of the equivalent method
+};
+
 /// The outcome of homing one axis.
 struct AxisHomeReport {
   std::uint8_t node = 0;
   std::string axis;
-  std::int8_t method = 0;
+  /// "CiA 402 method N" (the drive's homing mode) or "touch probe" (home_by_touch_probe()).
+  std::string procedure;
+  std::int8_t method = 0;  ///< the CiA 402 method; for "touch probe": the one that set the position
   bool complete = false;  ///< "Home complete"
   Failure failure;
   canopen::Duration duration{};
@@ -137,6 +208,18 @@ struct HomeAllReport {
   bool complete() const { return !failure; }
 };
 
+/// Where a running homing stands (for a progress display): Master::homing_progress().
+struct HomingProgress {
+  std::uint8_t node = 0;
+  std::string procedure;  ///< as AxisHomeReport::procedure
+  /// "mode 6", "enable", "homing", "measure" (drive method); "prepare", "search",
+  /// "approach", "index", "set home" (touch probe); "complete" or "failed" once ended.
+  std::string phase;
+  bool switch_seen = false;  ///< 0x60FD home switch seen active since the start
+  bool index_seen = false;   ///< the home (index) latched: bit 12, or touch probe 1's index latch
+  canopen::Duration elapsed{};
+};
+
 /// A node's state as `status` reports it (SDO reads, no NMT command).
 struct NodeStatus {
   std::uint8_t node = 0;
@@ -149,7 +232,8 @@ struct NodeStatus {
   double position_deg = 0.0;
   std::uint16_t error_code = 0;
   std::string error_text;
-  bool homed = false;                          ///< mode 6 and statusword bit 12 (bit 13 clear)
+  /// statusword_homed(): bit 15 "position referenced" (any mode), or mode 6 with bits 13,12 = 0,1
+  bool homed = false;
   std::optional<canopen::NmtState> nmt_state;  ///< from its heartbeat, if one was heard
   Failure failure;
 };
@@ -182,6 +266,15 @@ class Master {
   /// Homes one configured axis (the node must be brought up, or at least
   /// operational with the default PDO map).
   void home(const HomeRequest& request, Done<AxisHomeReport> done);
+  /// Homes one axis by the master (see "Touch-probe homing" in the header
+  /// comment). The report's procedure is "touch probe", its method 37 (the
+  /// method that set the position). Requires the default PDO map (0x60FD in
+  /// TPDO3) and touch probe 1's digital input wired to the home switch.
+  void home_by_touch_probe(const ProbeHomeRequest& request, Done<AxisHomeReport> done);
+  /// home_all() with home_by_touch_probe() for each axis, the request from
+  /// its configured method (probe_request_for_method()).
+  void home_all_by_touch_probe(std::vector<std::vector<std::uint8_t>> groups,
+                               Done<HomeAllReport> done);
   /// Homes every axis by `groups` (see home_groups()); `method` overrides each axis's.
   void home_all(std::vector<std::vector<std::uint8_t>> groups, std::optional<std::int8_t> method,
                 Done<HomeAllReport> done);
@@ -213,6 +306,9 @@ class Master {
   /// The axis's position from the TPDO image, output degrees; nullopt before its first TPDO2.
   std::optional<double> position_deg(std::uint8_t node) const;
   std::optional<canopen::EmcyMessage> last_emcy(std::uint8_t node) const;
+  /// The homings running now and, for the other nodes, how the last one
+  /// ended (phase "complete" or "failed"), in node order.
+  std::vector<HomingProgress> homing_progress() const;
   std::string describe(const canopen::EmcyMessage& message) const;
   canopen::ServiceDriver& driver() { return driver_; }
   canopen::Executor& executor() { return executor_; }
@@ -223,7 +319,9 @@ class Master {
   class HomingRun;
   class BringUpRun;
   class HomeAllRun;
+  class ProbeHomingRun;
   friend class HomingRun;
+  friend class ProbeHomingRun;
   friend class BringUpRun;
   friend class HomeAllRun;
 
@@ -253,6 +351,7 @@ class Master {
   void post(std::function<void()> fn);
   Failure sdo_failure(const canopen::SdoResult& result, std::string_view what) const;
   std::string axis_label(std::uint8_t node) const;
+  void log_home_result(const AxisHomeReport& report) const;
   const cia402::AxisSettings* axis(std::uint8_t node) const { return robot_.axis_by_node(node); }
 
   canopen::Executor& executor_;
@@ -269,6 +368,8 @@ class Master {
   std::map<std::uint64_t, std::unique_ptr<Watch>> watches_;
   std::uint64_t next_watch_ = 1;
   std::map<std::uint8_t, std::shared_ptr<HomingRun>> homings_;
+  std::map<std::uint8_t, std::shared_ptr<ProbeHomingRun>> probe_homings_;
+  std::map<std::uint8_t, HomingProgress> ended_homings_;  // the last one per node
   std::vector<std::shared_ptr<BringUpRun>> bring_ups_;
   std::vector<std::shared_ptr<HomeAllRun>> home_alls_;
   std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);  // posted callbacks check it

@@ -21,7 +21,8 @@
 //
 // Deadline monitoring: each RPDO's event timer (0x14xx:05) is the drive's TPDO
 // event timer times ImageOptions::lost_factor (default 100 ms x 3); when it
-// passes without a PDO the node is "lost" (NodeLostEvent) until the next one.
+// has passed for every TPDO of a node (one TPDO overdue is a lost frame, each
+// carries the statusword), the node is "lost" (NodeLostEvent) until the next one.
 //
 // Single-threaded like every engine: all calls on the executor's thread. The
 // image is a set of canopen::Service engines; add them to a ServiceDriver with
@@ -45,10 +46,15 @@
 
 namespace master {
 
-/// Whether a drive's statusword shows a completed homing: mode display 6 and
-/// bits 13,12 = 0,1 (CiA 402 shows bits 12/13 as homing bits only in mode 6;
-/// the drive keeps them after success until the next start, reference 5.3).
+/// Whether a drive's statusword shows a referenced position: bit 15, the
+/// project drive's manufacturer-specific "position referenced"
+/// (cia402::Statusword::PositionReferenced, emulator/cia402_device.hpp), in any
+/// mode; or, for a drive without it, mode display 6 and bits 13,12 = 0,1 (CiA
+/// 402 shows bits 12/13 as homing bits only in mode 6; the drive keeps them
+/// after success until the next start, reference 5.3).
 constexpr bool statusword_homed(std::uint16_t statusword, std::int8_t mode_display) {
+  if (cia402::has(statusword, cia402::Statusword::PositionReferenced))
+    return true;
   return mode_display == 6 && cia402::has(statusword, cia402::Statusword::HomingAttained) &&
          !cia402::has(statusword, cia402::Statusword::HomingError);
 }
@@ -90,7 +96,7 @@ struct DriveImage {
   /// Per drive TPDO 1..4 ([0..3]): PDOs received, and when the last one came.
   std::array<std::uint64_t, kImageTpdoCount> received{};
   std::array<std::optional<canopen::TimePoint>, kImageTpdoCount> last_received{};
-  bool lost = false;  ///< a monitored TPDO passed its deadline and none came since
+  bool lost = false;  ///< every monitored TPDO passed its deadline and none came since
 
   bool has_statusword() const { return received[0] + received[1] + received[2] + received[3] > 0; }
   bool has_mode() const { return received[0] > 0; }

@@ -43,6 +43,12 @@ enum class Statusword : std::uint16_t {
   SetPointAcknowledge = 1u << 12,  ///< profile position mode
   HomingError = 1u << 13,      ///< homing mode
   FollowingError = 1u << 13,   ///< profile position / cyclic synchronous position
+  /// Bit 15, manufacturer-specific (bits 8, 14, 15 are): the project drive's
+  /// "position referenced": set once a homing has referenced the position,
+  /// in every mode and state, until the next homing start, an interrupted or
+  /// failed homing, NMT reset node / power-on, or a fault that loses the
+  /// position (encoder fault). Other drives may use bit 15 otherwise.
+  PositionReferenced = 1u << 15,
 };
 
 constexpr std::uint16_t bit(Controlword b) { return static_cast<std::uint16_t>(b); }

@@ -42,6 +42,10 @@ struct AxisSettings {
   double travel_min_deg = -175.0;
   double travel_max_deg = 175.0;
   HomingSettings homing;
+  /// 0x1018:1 vendor-ID and 0x1018:2 product code the drive must report in
+  /// bring-up (CiA 301 §7.5.2.24); unset: not checked.
+  std::optional<std::uint32_t> vendor_id;
+  std::optional<std::uint32_t> product_code;
 
   std::uint32_t counts_per_motor_revolution() const { return 4U * encoder_lines; }
   double counts_per_output_degree() const { return counts_per_motor_revolution() * gear_ratio / 360.0; }
