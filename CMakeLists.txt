@@ -37,6 +37,7 @@ add_subdirectory(canopen)
 add_subdirectory(kinematics)
 add_subdirectory(drive_emulator)
 add_subdirectory(master)
+add_subdirectory(study)
 
 if(DS402_BUILD_TESTS OR DS402_BUILD_BENCHMARKS)
   enable_testing()

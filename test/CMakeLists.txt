@@ -35,6 +35,7 @@ if(DS402_BUILD_TESTS)
   add_subdirectory(emulator)
   add_subdirectory(master)
   add_subdirectory(e2e)
+  add_subdirectory(study)
 endif()
 
 if(DS402_BUILD_BENCHMARKS)

@@ -1,0 +1,361 @@
+#include "study/study_report.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include "kinematics/forward.hpp"
+#include "kinematics/trajectory.hpp"
+
+namespace study {
+
+namespace {
+
+std::ofstream open_for_writing(const std::filesystem::path& file) {
+  std::ofstream out(file);
+  if (!out)
+    throw std::runtime_error(fmt::format("cannot write {}: check that its folder exists and is writable",
+                                         file.string()));
+  return out;
+}
+
+std::string label(emulator::SwitchType type, Strategy strategy) {
+  return fmt::format("{} / {}", emulator::to_string(type), to_string(strategy));
+}
+
+const Summary* find_summary(const StudyResult& result, emulator::SwitchType type, Strategy strategy) {
+  for (const Summary& s : result.summaries) {
+    if (s.switch_type == type && s.strategy == strategy)
+      return &s;
+  }
+  return nullptr;
+}
+
+nlohmann::json spread_json(const Spread& s) {
+  return {{"mean", s.mean}, {"p99", s.p99}, {"max", s.max}, {"n", s.n}};
+}
+
+bool gnuplot_on_path() {
+  return std::system("command -v gnuplot >/dev/null 2>&1") == 0;  // NOLINT: a fixed command
+}
+
+}  // namespace
+
+const std::array<std::array<double, kAxes>, 30>& paper_table_iii() {
+  static const std::array<std::array<double, kAxes>, 30> rows = {{
+      {-0.0001, 0.0000, 0.0000, 0.0000, 0.0000},     {0.0003, 0.0004, 0.0005, 0.0007, 0.0015},
+      {0.0000, 0.0000, 0.0000, 0.0000, 0.0001},      {0.0001, 0.0001, 0.0002, 0.0002, 0.0005},
+      {0.0005, 0.0006, 0.0009, 0.0013, 0.0026},      {0.0011, 0.0014, 0.0018, 0.0027, 0.0055},
+      {0.0002, 0.0003, 0.0004, 0.0006, 0.0012},      {-0.0001, -0.0001, -0.0002, -0.0002, -0.0005},
+      {-0.0002, -0.0002, -0.0003, -0.0005, -0.0010}, {-0.0003, -0.0003, -0.0004, -0.0006, -0.0013},
+      {-0.0001, -0.0002, -0.0002, -0.0003, -0.0007}, {-0.0008, -0.0010, -0.0013, -0.0020, -0.0040},
+      {-0.0004, -0.0005, -0.0007, -0.0011, -0.0022}, {-0.0002, -0.0002, -0.0003, -0.0004, -0.0008},
+      {0.0002, 0.0002, 0.0003, 0.0005, 0.0010},      {-0.0001, -0.0001, -0.0002, -0.0002, -0.0005},
+      {-0.0004, -0.0005, -0.0007, -0.0010, -0.0021}, {-0.0001, -0.0002, -0.0002, -0.0003, -0.0007},
+      {-0.0002, -0.0002, -0.0003, -0.0004, -0.0009}, {0.0002, 0.0003, 0.0004, 0.0005, 0.0011},
+      {-0.0001, -0.0001, -0.0001, -0.0002, -0.0004}, {0.0002, 0.0003, 0.0004, 0.0005, 0.0011},
+      {0.0004, 0.0005, 0.0006, 0.0009, 0.0019},      {0.0000, 0.0000, 0.0000, 0.0000, 0.0001},
+      {-0.0001, -0.0002, -0.0002, -0.0003, -0.0007}, {-0.0005, -0.0006, -0.0008, -0.0012, -0.0025},
+      {-0.0004, -0.0004, -0.0006, -0.0009, -0.0018}, {-0.0005, -0.0007, -0.0009, -0.0013, -0.0027},
+      {0.0002, 0.0002, 0.0003, 0.0005, 0.0010},      {0.0003, 0.0004, 0.0005, 0.0007, 0.0015},
+  }};
+  return rows;
+}
+
+const std::array<std::array<double, 3>, kPoints>& paper_table_vi_vii() {
+  static const std::array<std::array<double, 3>, kPoints> rows = {{
+      {0.0003, -0.0020, 0.0004},   // HOME
+      {-0.0136, 0.0049, -0.0149},  // P1
+      {-0.0010, 0.0002, -0.0009},  // P2
+      {-0.0057, 0.0006, -0.0038},  // P3
+      {-0.0321, 0.0001, -0.0162},  // P4
+      {-0.0710, -0.0066, -0.0258}, // P5
+      {-0.0158, -0.0029, -0.0037}, // P6
+      {0.0066, 0.0018, 0.0007},    // P7
+      {0.0128, 0.0047, -0.0003},   // P8
+      {0.0158, 0.0074, -0.0027},   // P9
+      {0.0079, 0.0045, -0.0026},   // P10
+  }};
+  return rows;
+}
+
+PaperTableCheck paper_table_check(const kinematics::Robot& arm) {
+  PaperTableCheck check;
+  const auto trajectory = kinematics::paper_trajectory();
+  const double to_inch = kinematics::millimetres_per(arm.unit) / kMillimetresPerInch;
+  for (std::size_t k = 0; k < static_cast<std::size_t>(kPoints) && k < trajectory.size(); ++k) {
+    const kinematics::JointVector& q = trajectory[k].joints;
+    kinematics::JointVector row;
+    for (int i = 0; i < kAxes; ++i)
+      row[i] = paper_table_iii()[k][static_cast<std::size_t>(i)];
+    const Eigen::Vector3d p0 = kinematics::fk_dh(arm.dh, q).block<3, 1>(0, 3);
+    const Eigen::Vector3d rad = (kinematics::fk_dh(arm.dh, q + row).block<3, 1>(0, 3) - p0) * to_inch;
+    const Eigen::Vector3d deg =
+        (kinematics::fk_dh(arm.dh, q + row * (kinematics::kPi / 180.0)).block<3, 1>(0, 3) - p0) * to_inch;
+    for (int c = 0; c < 3; ++c) {
+      const double printed = paper_table_vi_vii()[k][static_cast<std::size_t>(c)];
+      check.recomputed_in[k][static_cast<std::size_t>(c)] = rad[c];
+      check.max_difference_in = std::max(check.max_difference_in, std::abs(rad[c] - printed));
+      check.max_difference_if_degrees_in = std::max(check.max_difference_if_degrees_in, std::abs(deg[c] - printed));
+    }
+  }
+  return check;
+}
+
+double improvement_over_switch_only(const StudyResult& result, emulator::SwitchType type, Strategy strategy) {
+  const Summary* base = find_summary(result, type, Strategy::SwitchOnly);
+  const Summary* other = find_summary(result, type, strategy);
+  if (base == nullptr || other == nullptr || !(base->tool_error_mm.mean > 0.0))
+    return std::nan("");
+  return 1.0 - other->tool_error_mm.mean / base->tool_error_mm.mean;
+}
+
+std::string summary_text(const StudyResult& result, const PaperTableCheck& paper) {
+  std::string out;
+  out += fmt::format("Accuracy study: {} cycles per switch type and strategy, seed {}, five axes homed together (F8)\n",
+                     result.options.cycles, result.options.seed);
+  out += "joint error = believed - true (motor counts: 16000 per motor revolution; um at the 50 mm switch lever);\n";
+  out += "tool error = |FK(true joints) - FK(believed joints)| over HOME, P1..P10\n\n";
+  out += fmt::format("{:<20} {:<13} {:>5} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>9} {:>5} {:>5}\n",
+                     "switch", "strategy", "fail", "j.mean", "j.p99", "j.max", "um.mean", "um.p99", "um.max",
+                     "mm.mean", "mm.p99", "mm.max", "in.max", "slip", "warn");
+  out += fmt::format("{:<20} {:<13} {:>5} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>9} {:>5} {:>5}\n",
+                     "", "", "", "counts", "counts", "counts", "", "", "", "", "", "", "", "", "");
+  for (const Summary& s : result.summaries) {
+    out += fmt::format(
+        "{:<20} {:<13} {:>5} {:>8.2f} {:>8.2f} {:>8.2f} {:>7.1f} {:>7.1f} {:>7.1f} {:>8.4f} {:>8.4f} {:>8.4f} {:>9.6f} {:>5} "
+        "{:>5}\n",
+        emulator::to_string(s.switch_type), to_string(s.strategy), s.failed_cycles, s.joint_error_counts.mean,
+        s.joint_error_counts.p99, s.joint_error_counts.max, s.joint_error_um.mean, s.joint_error_um.p99,
+        s.joint_error_um.max, s.tool_error_mm.mean, s.tool_error_mm.p99, s.tool_error_mm.max,
+        s.tool_error_mm.max / kMillimetresPerInch, s.neighbour_pulse, s.index_warnings);
+  }
+  out += "\n(slip: axes homed one index period or more off; warn: the master's index-distance warning fired)\n\n";
+  out += "Improvement over switch only (mean tool error), beside the paper's conclusion:\n";
+  for (const emulator::SwitchType type : result.options.switch_types) {
+    for (const Strategy strategy : result.options.strategies) {
+      if (strategy == Strategy::SwitchOnly)
+        continue;
+      const Summary* s = find_summary(result, type, strategy);
+      const double gain = improvement_over_switch_only(result, type, strategy);
+      if (s == nullptr || std::isnan(gain))
+        continue;
+      out += fmt::format("  {:<36} {:7.2f} %  (paper: about {:.0f} %)   max tool error {:.5f} mm (paper: under {} mm)\n",
+                         label(type, strategy), 100.0 * gain, kPaperImprovementPercent, s->tool_error_mm.max,
+                         kPaperIndexErrorMm);
+    }
+  }
+  if (!result.touch_probe_available)
+    out += "  touch probe: not run (Master::home_all_by_touch_probe is not available in this build)\n";
+  out += fmt::format(
+      "\nPaper, Table III: its values are joint errors in RADIANS. Row k+1 (Exp 1..Exp 11) applied at point k\n"
+      "(HOME, P1..P10) reproduces Tables VI/VII within {:.4f} in (the rounding of Table III's 4 decimals);\n"
+      "read as degrees the same rows miss by up to {:.4f} in. The paper's conclusion is internally loose:\n"
+      "its Table VI maximum is 0.0710 in = 1.80 mm, so 'under 0.025 mm' would be a 98.6 % improvement, not 72 %.\n",
+      paper.max_difference_in, paper.max_difference_if_degrees_in);
+  const double rate = result.wall_s > 0.0 ? result.simulated_s / result.wall_s : 0.0;
+  const double cpu_rate = result.cpu_s > 0.0 ? result.simulated_s / result.cpu_s : 0.0;
+  out += fmt::format(
+      "\nSpeed: {:.0f} simulated s in {:.1f} s wall ({} threads): {:.0f} simulated s per wall s, {:.0f} per CPU s\n",
+      result.simulated_s, result.wall_s, result.options.threads, rate, cpu_rate);
+  return out;
+}
+
+std::string hazard_text(const HazardResult& hazard) {
+  std::string out;
+  out += fmt::format(
+      "Switch-to-index hazard: node {}, {}, method 3/5 (switch + index), {} homings per point; index period {:.0f} "
+      "counts = {:.2f} deg at the output\n",
+      hazard.options.node, emulator::to_string(hazard.options.switch_type), hazard.options.homings,
+      hazard.index_period_counts, hazard.index_period_deg);
+  out += fmt::format("{:>10} {:>8} {:>7} {:>7} {:>10} {:>10}   (switch repeatability +-{:.0f} counts, warning margin {:.0f})\n",
+                     "d counts", "d / P", "homed", "slip", "warned", "slip+warn",
+                     hazard.points.empty() ? 0.0 : hazard.points.front().repeatability_counts,
+                     hazard.points.empty() ? 0.0 : hazard.points.front().margin_counts);
+  for (const HazardPoint& p : hazard.points) {
+    out += fmt::format("{:>10.0f} {:>8.3f} {:>7} {:>7} {:>10} {:>10}\n", p.edge_to_index_counts, p.fraction_of_period,
+                       p.homings - p.failed, p.neighbour_pulse, p.warnings, p.warned_neighbour);
+  }
+  int slips = 0;
+  int slips_warned = 0;
+  for (const HazardPoint& p : hazard.points) {
+    slips += p.neighbour_pulse;
+    slips_warned += p.warned_neighbour;
+  }
+  out += fmt::format("{} homings took the neighbouring index pulse; the master warned for {} of them.\n", slips,
+                     slips_warned);
+  const double rate = hazard.wall_s > 0.0 ? hazard.simulated_s / hazard.wall_s : 0.0;
+  out += fmt::format("Speed: {:.0f} simulated s in {:.1f} s wall: {:.0f} simulated s per wall s\n", hazard.simulated_s,
+                     hazard.wall_s, rate);
+  return out;
+}
+
+void write_cycles_csv(const std::filesystem::path& file, const StudyResult& result) {
+  std::ofstream out = open_for_writing(file);
+  out << "switch_type,strategy,cycle,seed,complete,simulated_s";
+  for (int i = 1; i <= kAxes; ++i)
+    out << fmt::format(",j{0}_error_counts,j{0}_error_encoder_counts,j{0}_error_rad,j{0}_index_distance,j{0}_index_warning", i);
+  for (const auto& point : kinematics::paper_trajectory())
+    out << fmt::format(",{0}_dx_mm,{0}_dy_mm,{0}_dz_mm,{0}_error_mm", point.name);
+  out << '\n';
+  for (const CycleResult& c : result.cycles) {
+    out << fmt::format("{},{},{},{},{},{:.6f}", emulator::to_string(c.switch_type), to_string(c.strategy), c.cycle,
+                       c.seed, c.complete ? 1 : 0, c.simulated_s);
+    for (const AxisOutcome& a : c.axes) {
+      out << fmt::format(",{:.4f},{},{:.9e},{},{}", a.error_counts, a.error_encoder_counts, a.error_rad,
+                         a.index_distance ? fmt::format("{}", *a.index_distance) : std::string{},
+                         a.index_warning ? 1 : 0);
+    }
+    for (std::size_t k = 0; k < static_cast<std::size_t>(kPoints); ++k) {
+      out << fmt::format(",{:.6e},{:.6e},{:.6e},{:.6e}", c.tool_error_mm[k][0], c.tool_error_mm[k][1],
+                         c.tool_error_mm[k][2], c.tool_error_norm_mm[k]);
+    }
+    out << '\n';
+  }
+}
+
+void write_summary_json(const std::filesystem::path& file, const StudyResult& result, const PaperTableCheck& paper,
+                        const HazardResult* hazard) {
+  nlohmann::json j;
+  j["cycles_per_block"] = result.options.cycles;
+  j["seed"] = result.options.seed;
+  j["min_wake_interval_ms"] = std::chrono::duration<double, std::milli>(result.options.min_wake_interval).count();
+  j["touch_probe_available"] = result.touch_probe_available;
+  j["simulated_s"] = result.simulated_s;
+  j["wall_s"] = result.wall_s;
+  j["cpu_s"] = result.cpu_s;
+  j["simulated_s_per_wall_s"] = result.wall_s > 0 ? result.simulated_s / result.wall_s : 0.0;
+  j["simulated_s_per_cpu_s"] = result.cpu_s > 0 ? result.simulated_s / result.cpu_s : 0.0;
+  nlohmann::json blocks = nlohmann::json::array();
+  for (const Summary& s : result.summaries) {
+    nlohmann::json b;
+    b["switch_type"] = emulator::to_string(s.switch_type);
+    b["strategy"] = to_string(s.strategy);
+    b["cycles"] = s.cycles;
+    b["failed_cycles"] = s.failed_cycles;
+    b["joint_error_counts"] = spread_json(s.joint_error_counts);
+    b["joint_error_sigma_counts"] = s.joint_error_sigma_counts;
+    b["joint_error_urad"] = spread_json(s.joint_error_urad);
+    b["joint_error_um_at_lever"] = spread_json(s.joint_error_um);
+    b["tool_error_mm"] = spread_json(s.tool_error_mm);
+    b["tool_error_in_max"] = s.tool_error_mm.max / kMillimetresPerInch;
+    nlohmann::json points = nlohmann::json::array();
+    for (const Spread& p : s.per_point_mm)
+      points.push_back(spread_json(p));
+    b["tool_error_mm_per_point"] = points;
+    b["neighbour_pulse_axes"] = s.neighbour_pulse;
+    b["index_warnings"] = s.index_warnings;
+    const double gain = improvement_over_switch_only(result, s.switch_type, s.strategy);
+    if (!std::isnan(gain) && s.strategy != Strategy::SwitchOnly)
+      b["improvement_over_switch_only"] = gain;
+    blocks.push_back(b);
+  }
+  j["summaries"] = blocks;
+  j["paper"] = {{"improvement_percent", kPaperImprovementPercent},
+                {"index_error_mm", kPaperIndexErrorMm},
+                {"table_iii_unit", "rad"},
+                {"table_vi_vii_max_difference_in", paper.max_difference_in},
+                {"table_vi_vii_max_difference_if_degrees_in", paper.max_difference_if_degrees_in}};
+  if (hazard != nullptr) {
+    nlohmann::json h;
+    h["node"] = hazard->options.node;
+    h["switch_type"] = emulator::to_string(hazard->options.switch_type);
+    h["index_period_counts"] = hazard->index_period_counts;
+    nlohmann::json pts = nlohmann::json::array();
+    for (const HazardPoint& p : hazard->points) {
+      pts.push_back({{"edge_to_index_counts", p.edge_to_index_counts},
+                     {"fraction_of_period", p.fraction_of_period},
+                     {"homings", p.homings},
+                     {"failed", p.failed},
+                     {"neighbour_pulse", p.neighbour_pulse},
+                     {"warnings", p.warnings},
+                     {"warned_neighbour", p.warned_neighbour}});
+    }
+    h["points"] = pts;
+    j["hazard"] = h;
+  }
+  open_for_writing(file) << j.dump(2) << '\n';
+}
+
+void write_hazard_csv(const std::filesystem::path& file, const HazardResult& hazard) {
+  std::ofstream out = open_for_writing(file);
+  out << "edge_to_index_counts,fraction_of_period,homings,failed,neighbour_pulse,warnings,warned_neighbour\n";
+  for (const HazardPoint& p : hazard.points) {
+    out << fmt::format("{:.1f},{:.5f},{},{},{},{},{}\n", p.edge_to_index_counts, p.fraction_of_period, p.homings,
+                       p.failed, p.neighbour_pulse, p.warnings, p.warned_neighbour);
+  }
+}
+
+std::string write_plots(const std::filesystem::path& dir, const StudyResult& result, const HazardResult* hazard) {
+  // per_point.dat: one block per strategy (blank-line separated pairs for gnuplot's index),
+  // columns: point number, then mean and p99 per switch type.
+  {
+    std::ofstream dat = open_for_writing(dir / "per_point.dat");
+    for (const Strategy strategy : result.options.strategies) {
+      dat << "# " << to_string(strategy) << "\n";
+      for (std::size_t k = 0; k < static_cast<std::size_t>(kPoints); ++k) {
+        dat << k;
+        for (const emulator::SwitchType type : result.options.switch_types) {
+          const Summary* s = find_summary(result, type, strategy);
+          dat << fmt::format(" {:.6e} {:.6e}", s ? s->per_point_mm[k].mean : 0.0, s ? s->per_point_mm[k].p99 : 0.0);
+        }
+        dat << '\n';
+      }
+      dat << "\n\n";
+    }
+  }
+  std::ofstream gp = open_for_writing(dir / "plots.gp");
+  gp << "# Made by ds402-study; run: gnuplot plots.gp (in this folder)\n"
+        "set terminal pngcairo size 900,540 noenhanced\n"
+        "set grid\nset key top left\n"
+        "set xlabel 'trajectory point'\nset ylabel 'tool error |FK(true) - FK(believed)|, mm'\n"
+        "set xtics ('HOME' 0, 'P1' 1, 'P2' 2, 'P3' 3, 'P4' 4, 'P5' 5, 'P6' 6, 'P7' 7, 'P8' 8, 'P9' 9, 'P10' 10)\n";
+  int block = 0;
+  for (const Strategy strategy : result.options.strategies) {
+    gp << fmt::format("set output 'error_{}.png'\nset title 'tool error per point: {} ({} cycles per switch type)'\n",
+                      to_string(strategy), to_string(strategy), result.options.cycles);
+    gp << "plot ";
+    int column = 2;
+    bool first = true;
+    for (const emulator::SwitchType type : result.options.switch_types) {
+      if (!first)
+        gp << ", ";
+      first = false;
+      gp << fmt::format("'per_point.dat' index {0} using 1:{1} with linespoints title '{2} mean', "
+                        "'per_point.dat' index {0} using 1:{3} with lines dashtype 2 title '{2} p99'",
+                        block, column, emulator::to_string(type), column + 1);
+      column += 2;
+    }
+    gp << "\n";
+    ++block;
+  }
+  if (hazard != nullptr) {
+    write_hazard_csv(dir / "hazard.csv", *hazard);
+    std::ofstream dat = open_for_writing(dir / "hazard.dat");
+    for (const HazardPoint& p : hazard->points) {
+      const double n = std::max(1, p.homings - p.failed);
+      dat << fmt::format("{:.5f} {:.5f} {:.5f}\n", p.fraction_of_period, p.neighbour_pulse / n, p.warnings / n);
+    }
+    gp << "set output 'hazard.png'\nset title 'switch + index homing: neighbouring pulse taken vs switch edge position'\n"
+          "set xtics auto\nset xlabel 'distance from the switch edge to the home index / index period'\n"
+          "set ylabel 'fraction of homings'\nset yrange [0:1.05]\n"
+          "plot 'hazard.dat' using 1:2 with linespoints title 'took the neighbouring pulse', "
+          "'hazard.dat' using 1:3 with lines dashtype 2 title 'master warned (index_distance)'\n";
+  }
+  gp.close();
+  if (!gnuplot_on_path()) {
+    return fmt::format("gnuplot not found: wrote {}; install gnuplot-nox (cmake/install-deps.sh) and run "
+                       "'cd {} && gnuplot plots.gp'",
+                       (dir / "plots.gp").string(), dir.string());
+  }
+  const std::string command = fmt::format("cd '{}' && gnuplot plots.gp", dir.string());
+  if (std::system(command.c_str()) != 0)  // NOLINT: our own folder name
+    return fmt::format("gnuplot failed on {}; run '{}' to see why", (dir / "plots.gp").string(), command);
+  return fmt::format("plots: {}/error_<strategy>.png{} (gnuplot)", dir.string(), hazard ? ", hazard.png" : "");
+}
+
+}  // namespace study
