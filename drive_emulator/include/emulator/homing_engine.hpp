@@ -4,7 +4,7 @@
 // edge events of each control cycle, and answers with the motion command to
 // apply and, once home is found, the new position offset.
 //
-// It follows /work/shared/reference/cia402-homing.md with every DEFAULT
+// It follows ../shared/reference/cia402-homing.md with every DEFAULT
 // choice: the slow final approach (section 3.1), edges latched by hardware
 // (the EdgeEvent counts), reactions one control cycle late (the caller's
 // cycle), no return move to the home point, the home point reading 0x607C

@@ -1,7 +1,7 @@
 #pragma once
 // The CiA 402 homing method table (0x6098), as data: which signal each method
 // homes on, where it searches first, and which edge crossing defines home.
-// Reference: /work/shared/reference/cia402-homing.md, sections 1 and 2.
+// Reference: ../shared/reference/cia402-homing.md, sections 1 and 2.
 
 #include <cstdint>
 #include <optional>

@@ -1,7 +1,7 @@
 #pragma once
 // Touch probe 1 and 2 (CiA 402 objects 0x60B8-0x60BD, 0x60D0-0x60D8), fed by
 // the axis's edge events so that every latch is the exact hardware latch.
-// Reference: /work/shared/reference/cia402-homing.md, section 7 (DEFAULT
+// Reference: ../shared/reference/cia402-homing.md, section 7 (DEFAULT
 // behaviour of Beckhoff AX8000 / EP7211 and the CiA descriptions).
 //
 // Function 0x60B8 (TP1 in bits 0-7, TP2 the same in bits 8-15):

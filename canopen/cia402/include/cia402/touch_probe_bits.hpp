@@ -1,6 +1,6 @@
 #pragma once
 // Bits of the CiA 402 objects a master needs to home with a touch probe
-// (reference /work/shared/reference/cia402-homing.md, sections 4 and 7):
+// (reference ../shared/reference/cia402-homing.md, sections 4 and 7):
 // 0x60FD digital inputs, 0x60B8 touch probe function, 0x60B9 touch probe
 // status. Drive and master use these one definition.
 //

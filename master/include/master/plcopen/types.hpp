@@ -19,7 +19,7 @@
 //     with the values kept here (infosys.beckhoff.com, tcplclib_tc3_mc2_advancedhoming).
 //   PLCopen Part 1 MC_Home (Execute, Position; Done, Busy, Active,
 //     CommandAborted, Error, ErrorID), as in Beckhoff MC3 and CODESYS SML.
-//   /work/shared/reference/cia402-homing.md, sections 2, 3 and 9.
+//   ../shared/reference/cia402-homing.md, sections 2, 3 and 9.
 
 #include <cstdint>
 #include <optional>
