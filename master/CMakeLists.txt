@@ -33,7 +33,7 @@ set_source_files_properties(src/defaults.cpp PROPERTIES COMPILE_DEFINITIONS
 target_sources(master PRIVATE src/defaults.cpp)
 
 ds402_program(NAME ds402-master
-  SOURCES tools/ds402_master.cpp tools/progress_display.cpp
+  SOURCES tools/ds402_master.cpp tools/progress_display.cpp tools/plcopen_command.cpp
   LIBRARIES ds402::master CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)
 
 # libgetabspos.so: the paper's GetAbsolutePosition DLL for Linux. C ABI; only

@@ -111,10 +111,33 @@ void Master::HomingRun::set_mode() {
               if (self->detached_)
                 return;
               if (end == WatchEnd::Satisfied)
-                return self->write_method();
+                return self->wait_standstill();
               self->ended(end);
             });
       });
+}
+
+// A drive that has just reported a homing error (or was halted) may still be
+// braking with 0x609A, and refuses 0x6098 until it stands (SDO abort
+// 0x0800'0022): wait, bounded, for bit 10 (target reached) or velocity 0.
+// On a time-out the write goes ahead and its abort, if any, says why.
+void Master::HomingRun::wait_standstill() {
+  const auto standing = [](const DriveImage& d) {
+    const auto state = cia402::decode_state(d.statusword);
+    if (!state || *state != DriveState::OperationEnabled)
+      return true;  // not enabled: no motion to wait for
+    if (cia402::has(d.statusword, Statusword::TargetReached))
+      return true;
+    return d.received[3] > 0 && d.velocity_actual == 0;  // TPDO4 carries 0x606C
+  };
+  auto self = shared_from_this();
+  m_.watch(request_.node, standing, m_.options_.state_timeout, true, [self](WatchEnd end) {
+    if (self->detached_)
+      return;
+    if (end == WatchEnd::BootUp || end == WatchEnd::Lost)
+      return self->ended(end);
+    self->write_method();
+  });
 }
 
 void Master::HomingRun::write_method() {
@@ -215,8 +238,6 @@ void Master::HomingRun::ended(WatchEnd end) {
                                 who, seconds_text(m_.options_.state_timeout)),
                     "check that the drive supports homing mode (0x6502 bit 5)"});
       }
-      // Interrupt the procedure: bit 4 falls, the drive stops with 0x609A.
-      m_.write_controlword(node, kEnableOperation, [](const Failure&) {});
       return fail(Failure{
           FailureKind::HomingTimeout, node,
           fmt::format("{}: homing (method {}) did not finish within {}; the drive shows statusword "
@@ -292,8 +313,11 @@ void Master::HomingRun::measure() {
                                         next(f);
                                       });
   });
-  // 0x2000 (the drive's switch-to-index measurement): optional, a drive without it is not an error.
+  // 0x2000 (the drive's switch-to-index measurement): optional, a drive without
+  // it is not an error; meaningless for a method without an index (17-30, 35, 37).
   steps->emplace_back([self, node](Master::FailureDone next) {
+    if (!homing_method_uses_index(self->report_.method))
+      return next(Failure{});
     self->m_.read_value<std::uint8_t>(
         node, od402::k2000_home_switch_distance, od402::k2000_sub8_measurement_valid,
         [self, node, next](const Failure& f, std::uint8_t valid) {
@@ -386,6 +410,15 @@ void Master::HomingRun::fail_with_fault(FailureKind kind, std::string message, s
 
 void Master::HomingRun::fail(Failure failure) {
   report_.failure = std::move(failure);
+  // Once bit 4 may be set (error, time-out, halt), let it fall so that the
+  // procedure is interrupted (the drive stops with 0x609A) and the next
+  // homing gets a clean rising edge; only while the drive is still enabled.
+  const DriveImage* d = m_.image_->drive(request_.node);
+  const auto state = d != nullptr ? cia402::decode_state(d->statusword) : std::nullopt;
+  if ((phase_ == Phase::Start || phase_ == Phase::Running) && state &&
+      *state == DriveState::OperationEnabled) {
+    m_.write_controlword(request_.node, kEnableOperation, [](const Failure&) {});
+  }
   finish();
 }
 

@@ -58,6 +58,7 @@ class Master::HomingRun : public std::enable_shared_from_this<HomingRun> {
  private:
   enum class Phase : std::uint8_t { Prepare, SetMode, Enable, Start, Running, Measure, Finished };
   void set_mode();
+  void wait_standstill();
   void write_method();
   void enable();
   void start_edge();

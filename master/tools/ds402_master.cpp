@@ -54,6 +54,7 @@
 #include "master/drive_errors.hpp"
 #include "master/homing_plan.hpp"
 #include "master/master.hpp"
+#include "plcopen_command.hpp"
 #include "progress_display.hpp"
 
 namespace {
@@ -570,9 +571,9 @@ json home_json(const master::AxisHomeReport& r) {
   return j;
 }
 
-/// "method  3" (the drive's homing mode) or "touch probe".
+/// "method  3" (the drive's homing mode), "touch probe" or "PLCopen NAME (execution)".
 std::string procedure_text(const master::AxisHomeReport& r) {
-  if (r.procedure == "touch probe")
+  if (r.procedure == "touch probe" || r.procedure.starts_with("PLCopen"))
     return r.procedure;
   return fmt::format("method {:2}", r.method);
 }
@@ -685,9 +686,46 @@ std::optional<master::ProbeHomeRequest> probe_request(const cia402::AxisSettings
   return r;
 }
 
+/// home AXIS --plcopen PROCEDURE: the block of plcopen_command.hpp, reported like a homing.
+int cmd_home_plcopen(const Context& c, const cia402::AxisSettings& axis, std::optional<int> method,
+                     const std::optional<std::string>& direction,
+                     const ds402_master::PlcopenOptions& options) {
+  std::string error;
+  auto request = ds402_master::parse_plcopen(options, direction, method, axis, error);
+  if (!request) {
+    print_error(error);
+    return kExitBadArguments;
+  }
+  Session s(c);
+  const auto up =
+      s.run<master::BringUpReport>([&](auto done) { s.master->bring_up({axis.node}, done); });
+  if (!up)
+    return interrupted(c);
+  if (up->failure)
+    return report_failure(c, up->failure, false);
+  ds402_master::PlcopenHoming homing(*s.master, s.executor, axis, std::move(*request), c.logger);
+  const auto r = run_homing<ds402_master::PlcopenOutcome>(
+      c, s, {axis.node}, [&](auto done) { homing.start(done); });
+  if (!r) {
+    homing.interrupt();
+    return interrupted(c);
+  }
+  if (c.json) {
+    json j = home_json(r->report);
+    j["plcopen"] = ds402_master::plcopen_json(*r);
+    put(json{{"ok", r->report.complete}, {"axis", j}}.dump(2));
+  } else {
+    print_home(r->report);
+  }
+  if (!r->report.complete)
+    return exit_code_of(r->report.failure.kind, true);
+  return kExitOk;
+}
+
 int cmd_home(const Context& c, const std::string& axis_name, std::optional<int> node_option,
              std::optional<int> method, std::optional<double> timeout_s, bool touch_probe,
-             const std::optional<std::string>& direction_text) {
+             const std::optional<std::string>& direction_text,
+             const ds402_master::PlcopenOptions& plcopen) {
   const cia402::AxisSettings* axis = nullptr;
   if (node_option)
     axis = c.robot.axis_by_node(static_cast<std::uint8_t>(*node_option));
@@ -702,6 +740,18 @@ int cmd_home(const Context& c, const std::string& axis_name, std::optional<int> 
   if (method && !cia402::is_standard_homing_method(*method)) {
     print_error(fmt::format(
         "--method {} is not a CiA 402 homing method; use 1-14, 17-30, 33-35 or 37", *method));
+    return kExitBadArguments;
+  }
+  if (plcopen.procedure && (touch_probe || timeout_s)) {
+    print_error(fmt::format("--plcopen {} takes neither --touch-probe nor --timeout (use "
+                            "--execution master, --time-limit S)",
+                            *plcopen.procedure));
+    return kExitBadArguments;
+  }
+  if (plcopen.procedure)
+    return cmd_home_plcopen(c, *axis, method, direction_text, plcopen);
+  if (const auto stray = ds402_master::option_without_procedure(plcopen)) {
+    print_error(fmt::format("{} goes with --plcopen PROCEDURE", *stray));
     return kExitBadArguments;
   }
   std::optional<int> direction;
@@ -1201,7 +1251,35 @@ int main(int argc, char** argv) {
                  "index, the same home as the (configured or --method) switch + index method 3-14");
   home->add_option("--direction", home_direction,
                    "with --touch-probe: search direction toward the home switch, +1 or -1 "
-                   "(default: the method's)");
+                   "(default: the method's); with --plcopen: positive, negative, "
+                   "switch-positive, switch-negative");
+  ds402_master::PlcopenOptions plcopen;
+  home->add_option("--plcopen", plcopen.procedure,
+                   "home with a PLCopen block: HomeAbsSwitch, HomeLimitSwitch, HomeRefPulse, "
+                   "HomeDirect, HomeAbsolute, MC_Home (the drive's method when one matches, "
+                   "else master-driven)");
+  home->add_option("--switch-mode", plcopen.switch_mode,
+                   "with --plcopen: on, off, edge-on, edge-off, edge-on-inverse, "
+                   "edge-off-inverse, edge-switch-positive, edge-switch-negative");
+  home->add_option("--velocity", plcopen.velocity,
+                   "with --plcopen: search velocity, counts/s (default 0x6099:1)");
+  home->add_option("--creep-velocity", plcopen.creep_velocity,
+                   "with --plcopen: final approach velocity, counts/s (default 0x6099:2)");
+  home->add_option("--acceleration", plcopen.acceleration,
+                   "with --plcopen: acceleration, counts/s^2 (default 0x609A)");
+  home->add_option("--set-position", plcopen.set_position,
+                   "with --plcopen: the position the reference reads, counts (default 0x607C)");
+  home->add_option("--time-limit", plcopen.time_limit_s, "with --plcopen: TimeLimit, s (0 = none)")
+      ->check(CLI::Range(0.0, 86400.0));
+  home->add_option("--distance-limit", plcopen.distance_limit,
+                   "with --plcopen: DistanceLimit, counts (0 = none)")
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{1} << 40));
+  home->add_option("--execution", plcopen.execution,
+                   "with --plcopen: auto, drive (the drive's CiA 402 method) or master "
+                   "(master-driven)");
+  home->add_option("--after", plcopen.after,
+                   "with --plcopen HomeRefPulse: the switch searched before the index: "
+                   "abs-switch, limit-switch or none");
 
   auto* home_all =
       app.add_subcommand("home-all", "bring up every axis and home them all (the paper's F8)");
@@ -1290,7 +1368,7 @@ int main(int argc, char** argv) {
       return cmd_status(c);
     if (home->parsed())
       return cmd_home(c, home_axis, home_node, home_method, home_timeout, home_touch_probe,
-                      home_direction);
+                      home_direction, plcopen);
     if (home_all->parsed())
       return cmd_home_all(c, order, all_method, all_touch_probe);
     if (positions->parsed())

@@ -57,6 +57,34 @@ if [ -n "$client" ] && [ -n "$library" ]; then
   grep -q "status 0 (ok)" "$work/client.out" || fail "GetAbsolutePosition did not return ok"
 fi
 
+# ---- PLCopen blocks (home --plcopen) --------------------------------------------------
+# x has a positive home switch (method 3): HomeAbsSwitch positive, leaving it
+# moving - is the drive's method 19; forced master-driven, the same edge.
+m --json home x --plcopen HomeAbsSwitch --direction positive --switch-mode edge-off-inverse \
+  > "$work/plc_drive.json" 2> "$work/plc_drive.err" || fail "home x --plcopen HomeAbsSwitch failed"
+json_true '.ok == true and .axis.complete and .axis.method == 19' "$work/plc_drive.json"
+json_true '.axis.plcopen.execution == "drive method 19"' "$work/plc_drive.json"
+m --json home x --plcopen HomeAbsSwitch --direction positive --switch-mode edge-off-inverse \
+  --execution master > "$work/plc_master.json" 2> "$work/plc_master.err" ||
+  fail "home x --plcopen HomeAbsSwitch --execution master failed"
+json_true '.ok == true and .axis.complete and .axis.plcopen.execution == "master-driven"' \
+  "$work/plc_master.json"
+m home x --plcopen HomeDirect --set-position 100 > "$work/plc_direct.out" 2> "$work/plc_direct.err" ||
+  fail "home x --plcopen HomeDirect failed"
+grep -q "^x .*Home complete  PLCopen HomeDirect (drive method 37)" "$work/plc_direct.out" ||
+  fail "home x --plcopen HomeDirect did not say Home complete with drive method 37"
+m home x --plcopen HomeAbsSwitch --switch-mode sideways > /dev/null 2> "$work/plc_bad.err"
+[ $? -eq 2 ] || fail "a bad --switch-mode did not exit with 2"
+grep -q -- "--switch-mode sideways: give one of on, off, edge-on" "$work/plc_bad.err" ||
+  fail "a bad --switch-mode is not named with the allowed values"
+# No drive method enters the positive limit moving +: forcing one is a bad argument.
+m home x --plcopen HomeLimitSwitch --direction positive --switch-mode edge-on --execution drive \
+  > "$work/plc_forced.out" 2> "$work/plc_forced.err"
+[ $? -eq 2 ] || fail "a forced drive method without a match did not exit with 2"
+grep -q "ErrorID 0x0201 InvalidParameter" "$work/plc_forced.out" || fail "ErrorID 0x0201 not reported"
+m home x --switch-mode edge-on > /dev/null 2> "$work/plc_stray.err"
+[ $? -eq 2 ] || fail "--switch-mode without --plcopen did not exit with 2"
+
 # ---- failures, each with its exit code and what to do ------------------------------
 m home q > /dev/null 2> "$work/bad.err"
 [ $? -eq 2 ] || fail "an unknown axis did not exit with 2"
@@ -71,4 +99,4 @@ timeout 20 "$master" --bus ipc:no-such-hub --config "$config" positions > /dev/n
 [ $? -eq 3 ] || fail "a missing hub did not exit with 3"
 grep -q "ds402-can hub ipc:no-such-hub" "$work/nohub.err" || fail "a missing hub's message does not say what to do"
 
-echo "ok: home-all, positions, status, accuracy, sdo and GetAbsolutePosition over ipc:e2e"
+echo "ok: home-all, PLCopen, positions, status, accuracy, sdo and GetAbsolutePosition over ipc:e2e"

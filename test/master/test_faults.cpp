@@ -229,10 +229,10 @@ TEST_CASE("drive fault: a missing index pulse ends homing with 0xFF08, its EMCY 
   CHECK(rig.robot->drive(1).device().error_code() == 0xFF08);
   CHECK_FALSE(rig.robot->drive(1).device().firmware().homing().homed());
   // A method without the index homes the same axis (the switch alone works),
-  // once the drive has stopped: it reports the error while still braking
-  // (0,0,1 comes at standstill) and refuses 0x6098 until then (docs/FAULTS.md).
-  rig.executor.run_until([&] { return !rig.robot->drive(1).device().firmware().homing().running(); },
-                         rig.executor.now() + 10s);
+  // started at once: the drive reports the error while still braking (0,0,1
+  // comes at standstill) and refuses 0x6098 until then (docs/FAULTS.md), so
+  // the master clears bit 4 and waits for standstill before writing 0x6098.
+  CHECK(rig.robot->drive(1).device().firmware().homing().running());
   request.method = 19;
   const auto switch_only = rig.home(request);
   INFO(switch_only.failure.text());

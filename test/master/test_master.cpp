@@ -366,3 +366,28 @@ TEST_CASE("statusword bit 15 position referenced: homed in every mode, lost with
   CHECK((*status)[0].answered);
   CHECK_FALSE((*status)[0].homed);
 }
+
+TEST_CASE("the switch-to-index distance is reported for methods that home on an index only",
+          "[master][homing]") {
+  Rig rig;
+  REQUIRE_FALSE(rig.bring_up({1}).failure);
+  master::HomeRequest request;
+  request.node = 1;
+  // Method 19 (x's switch alone): the drive's 0x2000 edge-to-index measurement
+  // says nothing about this home, the master does not read or judge it.
+  request.method = 19;
+  const std::size_t before = rig.recording->sent.size();
+  const auto switch_only = rig.home(request);
+  INFO(switch_only.failure.text());
+  REQUIRE(switch_only.complete);
+  CHECK_FALSE(switch_only.index_distance);
+  CHECK(rig.recording->sdo_reads(1, 0x2000, before) == 0);
+  // Method 3 (the same switch, then the index): measured and judged.
+  request.method = 3;
+  const std::size_t again = rig.recording->sent.size();
+  const auto with_index = rig.home(request);
+  INFO(with_index.failure.text());
+  REQUIRE(with_index.complete);
+  REQUIRE(with_index.index_distance);
+  CHECK(rig.recording->sdo_reads(1, 0x2000, again) > 0);
+}
