@@ -430,11 +430,15 @@ void Master::HomingRun::finish() {
   const auto it = m_.homings_.find(request_.node);
   if (it != m_.homings_.end() && it->second.get() == this)
     m_.homings_.erase(it);
-  auto& ended = m_.ended_homings_[request_.node] = progress();
-  ended.phase = report_.complete ? "complete" : "failed";
-  m_.log_home_result(report_);
+  m_.homing_ended(progress(), report_);
   if (!detached_ && done_)
     done_(report_);
+}
+
+void Master::homing_ended(HomingProgress last, const AxisHomeReport& report) {
+  last.phase = report.complete ? "complete" : "failed";
+  ended_homings_[report.node] = std::move(last);
+  log_home_result(report);
 }
 
 // "Home complete (...)" with where the home is and the axis stands, or the failure.

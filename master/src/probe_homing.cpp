@@ -676,9 +676,7 @@ void Master::ProbeHomingRun::finish() {
   const auto it = m_.probe_homings_.find(request_.node);
   if (it != m_.probe_homings_.end() && it->second.get() == this)
     m_.probe_homings_.erase(it);
-  auto& ended = m_.ended_homings_[request_.node] = progress();
-  ended.phase = report_.complete ? "complete" : "failed";
-  m_.log_home_result(report_);
+  m_.homing_ended(progress(), report_);
   if (!detached_ && done_)
     done_(report_);
 }

@@ -351,6 +351,9 @@ class Master {
   void post(std::function<void()> fn);
   Failure sdo_failure(const canopen::SdoResult& result, std::string_view what) const;
   std::string axis_label(std::uint8_t node) const;
+  /// The bookkeeping both homing runs share when they end: the node's last
+  /// progress (for status), and the log line of the result.
+  void homing_ended(HomingProgress last, const AxisHomeReport& report);
   void log_home_result(const AxisHomeReport& report) const;
   const cia402::AxisSettings* axis(std::uint8_t node) const { return robot_.axis_by_node(node); }
 
