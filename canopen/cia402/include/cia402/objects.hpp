@@ -78,6 +78,26 @@ inline constexpr std::uint8_t k2000_sub6_index_period = 6;            ///< U32 P
 inline constexpr std::uint8_t k2000_sub7_index_margin = 7;            ///< U32 m, counts
 inline constexpr std::uint8_t k2000_sub8_measurement_valid = 8;       ///< U8 1: subs 1-5 hold a measurement
 
+/// 0x4000 "Simulation only: axis truth" (RECORD, read-only, each sub TPDO-mappable):
+/// what only the emulator knows, the physical state behind the sensors. A real
+/// drive has no such object; `ds402-drive-emulator --no-truth` leaves it out
+/// (an SDO read then aborts 0x06020000). Masters may report it, never decide on it.
+///
+/// The reference of subs 3-6 is the *intended* home of the last homing: the
+/// nominal place (no repeatability error, hysteresis as the method approaches
+/// it) of the switch edge the method homes on, for index methods the first
+/// index pulse after that nominal edge, for methods 35/37 the position where
+/// homing was done. Subs 3-6 are in the frame of 0x6064 as a perfect homing
+/// would have set it; they hold 0 while sub 7 bit 0 is clear.
+inline constexpr std::uint16_t k4000_truth = 0x4000;
+inline constexpr std::uint8_t k4000_sub1_true_output_angle = 1;       ///< REAL64 rad, output shaft, origin = the configured axis zero
+inline constexpr std::uint8_t k4000_sub2_true_encoder_position = 2;   ///< REAL64 counts, the encoder's frame (floor = the raw count)
+inline constexpr std::uint8_t k4000_sub3_true_position = 3;           ///< REAL64 counts, 0x6064's frame, perfect homing
+inline constexpr std::uint8_t k4000_sub4_homing_error = 4;            ///< REAL64 counts, 0x6064 - sub 3 (believed - true), now
+inline constexpr std::uint8_t k4000_sub5_true_switch_edge = 5;        ///< REAL64 counts, 0x6064's frame: the switch edge the homing saw, truly
+inline constexpr std::uint8_t k4000_sub6_true_index_position = 6;     ///< REAL64 counts, 0x6064's frame: the index edge the homing latched, truly
+inline constexpr std::uint8_t k4000_sub7_truth_valid = 7;             ///< U8 bit 0 homed (subs 3, 4), bit 1 sub 5, bit 2 sub 6
+
 /// 0x1000 device type of a CiA 402 servo drive: profile 402 (0x0192) in the low
 /// word, "servo drive" type (0x0002) in the high word.
 inline constexpr std::uint32_t kDeviceTypeServoDrive = 0x0002'0192;
