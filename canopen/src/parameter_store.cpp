@@ -31,6 +31,9 @@ constexpr std::uint16_t kFormatVersion = 1;
 constexpr std::size_t kHeaderSize = 20;
 constexpr std::size_t kRecordHeaderSize = 9;  // index 2, sub 1, type 2, length 4
 constexpr std::size_t kCrcSize = 4;
+// Far above any object dictionary's storable entries (a full 127-node OD of
+// 64-bit values is under 1 MiB); a larger header is refused before reading on.
+constexpr std::uint64_t kMaxPayload = 16u << 20;
 
 std::array<std::uint32_t, 256> make_crc_table() noexcept {
   std::array<std::uint32_t, 256> table{};
@@ -56,6 +59,99 @@ std::string system_error(int err) {
 std::string directory_of(const std::string& path) {
   const std::filesystem::path parent = std::filesystem::path(path).parent_path();
   return parent.empty() ? std::string(".") : parent.string();
+}
+
+enum class FileRead : std::uint8_t { Ok, Missing, Refused };
+
+// Reads the whole parameter file, but never more than its header announces
+// (bounded by kMaxPayload): a huge file is refused after 20 bytes, not read
+// whole. Whatever the path names (a directory, a FIFO, a device, a file we
+// may not read, one that vanishes or changes size while read) ends as
+// Refused with a reason, never as an exception: the caller's drive goes on
+// with its defaults (docs/FAULTS.md). O_NONBLOCK keeps open() of a FIFO
+// from waiting for a writer; O_NOCTTY keeps a terminal from becoming ours.
+FileRead read_bounded(const std::string& path, std::vector<std::uint8_t>& data,
+                      std::string& problem) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ENOENT)
+      return FileRead::Missing;
+    problem = fmt::format("cannot be opened ({})", system_error(errno));
+    return FileRead::Refused;
+  }
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    problem = fmt::format("cannot be examined ({})", system_error(errno));
+    return FileRead::Refused;
+  }
+  if (!S_ISREG(st.st_mode)) {
+    problem = fmt::format("is {}, not a regular file",
+                          S_ISDIR(st.st_mode)    ? "a directory"
+                          : S_ISFIFO(st.st_mode) ? "a FIFO"
+                          : S_ISCHR(st.st_mode)  ? "a character device"
+                          : S_ISBLK(st.st_mode)  ? "a block device"
+                          : S_ISSOCK(st.st_mode) ? "a socket"
+                                                 : "not a regular file");
+    return FileRead::Refused;
+  }
+  // Reads exactly `n` bytes at the current offset; false on error or early end.
+  const auto read_exactly = [&](std::uint8_t* out, std::size_t n) {
+    std::size_t got = 0;
+    while (got < n) {
+      const ssize_t r = ::read(fd, out + got, n - got);
+      if (r < 0 && errno == EINTR)
+        continue;
+      if (r < 0) {
+        problem = fmt::format("cannot be read ({})", system_error(errno));
+        return false;
+      }
+      if (r == 0) {
+        problem = fmt::format("ends after {} bytes while being read (it is shorter than it said or "
+                              "changed meanwhile)",
+                              got);
+        return false;
+      }
+      got += static_cast<std::size_t>(r);
+    }
+    return true;
+  };
+  const auto size = static_cast<std::uint64_t>(st.st_size);
+  if (size < kHeaderSize + kCrcSize) {
+    problem = fmt::format("is {} bytes long, shorter than a header", size);
+    return FileRead::Refused;
+  }
+  data.resize(kHeaderSize);
+  if (!read_exactly(data.data(), kHeaderSize))
+    return FileRead::Refused;
+  if (!std::equal(kMagic.begin(), kMagic.end(), data.begin())) {
+    problem = "is not a parameter file (wrong magic)";
+    return FileRead::Refused;
+  }
+  const std::uint64_t payload = load_le(data.data() + 16, 4);
+  if (payload > kMaxPayload) {
+    problem = fmt::format("announces {} bytes of entries, more than the {} a parameter file may "
+                          "hold",
+                          payload, kMaxPayload);
+    return FileRead::Refused;
+  }
+  if (size != kHeaderSize + payload + kCrcSize) {
+    problem = fmt::format("is {} bytes long, its header announces {}", size,
+                          kHeaderSize + payload + kCrcSize);
+    return FileRead::Refused;
+  }
+  data.resize(kHeaderSize + payload + kCrcSize);
+  if (!read_exactly(data.data() + kHeaderSize, payload + kCrcSize))
+    return FileRead::Refused;
+  std::uint8_t extra = 0;
+  if (::read(fd, &extra, 1) > 0) {
+    problem = "grew while being read";
+    return FileRead::Refused;
+  }
+  return FileRead::Ok;
 }
 
 /// write() until everything is written (or an error, returned as errno).
@@ -136,19 +232,14 @@ ParameterStore::ReadStatus ParameterStore::read_file(std::vector<Record>& record
   records.clear();
   if (!has_file())
     return ReadStatus::NoFile;
-  std::error_code ec;
-  if (!std::filesystem::exists(path_, ec) && !ec)
-    return ReadStatus::NoFile;
-  std::ifstream in(path_, std::ios::binary);
-  if (ec || !in) {
-    problem = fmt::format("cannot be opened ({})", ec ? ec.message() : system_error(errno));
-    return ReadStatus::Corrupt;
-  }
-  const std::vector<std::uint8_t> data((std::istreambuf_iterator<char>(in)),
-                                       std::istreambuf_iterator<char>());
-  if (in.bad()) {
-    problem = "cannot be read";
-    return ReadStatus::Corrupt;
+  std::vector<std::uint8_t> data;
+  switch (read_bounded(path_, data, problem)) {
+    case FileRead::Missing:
+      return ReadStatus::NoFile;
+    case FileRead::Refused:
+      return ReadStatus::Corrupt;
+    case FileRead::Ok:
+      break;
   }
   if (data.size() < kHeaderSize + kCrcSize) {
     problem = fmt::format("is {} bytes long, shorter than a header", data.size());

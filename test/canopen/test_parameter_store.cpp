@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <signal.h>
 #include <stdlib.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -687,4 +688,84 @@ TEST_CASE("A corrupt parameter file at reset is an EMCY 0x6300 and a log line - 
   local.on_frame(make_nmt_command_frame(NmtCommand::ResetNode, 3), t0 + 3ms, out);
   CHECK(loads.back() == LoadStatus::Loaded);
   CHECK(generation(od) == 5);
+}
+
+TEST_CASE("A parameter file that is a directory, FIFO, device or huge is refused unread - defaults, EMCY 0x6300",
+          "[storage][emcy]") {
+  TempDir dir;
+  const fs::path file = dir / "node3.par";
+  // `replaceable`: a save renames a good file over it (everything but a directory).
+  const auto expect_refused = [&](const std::string& reason, bool replaceable = true) {
+    ObjectDictionary od;
+    auto [log, sink] = test_support::capturing_logger();
+    ParameterStore store(od, file.string(), log);
+    node(od, store);
+    LocalNode local(od, 3, test_support::null_logger());
+    store.report_through(local);
+    std::vector<LoadStatus> loads;
+    local.on_reset([&](ResetKind kind) { loads.push_back(store.load(kind).status); });
+    change(od, 8);
+    FrameQueue out;
+    local.start(TimePoint{}, out);  // power-on: must not throw, whatever the path names
+    local.on_time(TimePoint{}, out);
+    CHECK(loads == std::vector<LoadStatus>{LoadStatus::Corrupt});
+    CHECK(generation(od) == -1);
+    CHECK(sink->contains(reason, spdlog::level::err));
+    CHECK(local.emcy().is_active(EmcyCode::DataSet));
+    // An NMT reset node finds it again: logged, no exception, the drive answers on.
+    local.on_frame(make_nmt_command_frame(NmtCommand::ResetNode, 3), TimePoint{} + 1ms, out);
+    CHECK(loads.size() == 2);
+    CHECK(loads.back() == LoadStatus::Corrupt);
+    if (replaceable) {
+      // "save" puts a good file in its place (rename), and the next reset loads it.
+      change(od, 4);
+      CHECK(store.store(StoreScope::All) == SdoAbort::None);
+      CHECK(fs::is_regular_file(fs::symlink_status(file)));
+      change(od, 9);
+      local.on_frame(make_nmt_command_frame(NmtCommand::ResetNode, 3), TimePoint{} + 2ms, out);
+      CHECK(loads.back() == LoadStatus::Loaded);
+      CHECK(generation(od) == 4);
+    } else {
+      // A directory cannot be replaced: the save aborts and leaves it as it was.
+      CHECK(store.store(StoreScope::All) != SdoAbort::None);
+    }
+  };
+
+  SECTION("a directory") {
+    fs::create_directory(file);
+    expect_refused("is a directory, not a regular file", false);
+    CHECK(fs::is_directory(file));
+  }
+  SECTION("a FIFO (open must not wait for a writer)") {
+    REQUIRE(::mkfifo(file.c_str(), 0600) == 0);
+    expect_refused("is a FIFO, not a regular file");
+  }
+  SECTION("a character device, through a symbolic link") {
+    fs::create_symlink("/dev/zero", file);
+    expect_refused("is a character device, not a regular file");
+  }
+  SECTION("a huge file: refused on its header, not read whole") {
+    // A good magic and a header announcing 200 MB of entries; the file is sparse.
+    save_generation(file, 1);
+    std::vector<std::uint8_t> bytes = read_bytes(file);
+    const std::uint32_t payload = 200u << 20;
+    for (int i = 0; i < 4; ++i)
+      bytes[16 + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(payload >> (8 * i));
+    bytes.resize(24);
+    write_bytes(file, bytes);
+    fs::resize_file(file, 20 + std::uintmax_t{payload} + 4);
+    expect_refused("more than the 16777216 a parameter file may hold");
+  }
+  SECTION("a huge file whose header is small") {
+    save_generation(file, 1);
+    fs::resize_file(file, std::uintmax_t{300} << 20);
+    expect_refused("its header announces");
+  }
+  if (::geteuid() != 0) {
+    SECTION("a file the process may not read") {
+      save_generation(file, 1);
+      fs::permissions(file, fs::perms::none);
+      expect_refused("cannot be opened");
+    }
+  }
 }
