@@ -1,0 +1,72 @@
+#!/bin/bash
+# python-can on the ipc: bus through the package in python/ (interface
+# "ds402ipc"), with Debian's python3-can and nothing from the network:
+#   1. pip installs python/ into a scratch folder (--no-build-isolation --no-deps),
+#      so the can.interface entry point is registered as for a user;
+#   2. python_can_ipc.py: send / receive both ways (classic, extended, remote, FD),
+#      receive timeout, Notifier, the errors for a missing hub and a bad channel;
+#   3. python -m can.logger writes a candump -L log of frames ds402-can sends,
+#      and `ds402-can play` replays that log onto the bus, where a dump sees them.
+#
+# Usage: python_can_ipc.sh /path/to/ds402-can /path/to/python/ [python3]
+# Every wait is for a condition and bounded; nothing sleeps a fixed time.
+
+set -u
+
+tool=${1:?usage: python_can_ipc.sh ds402-can python-dir [python3]}
+package=${2:?usage: python_can_ipc.sh ds402-can python-dir [python3]}
+python=${3:-/usr/bin/python3}
+fail_files="*.out *.err *.log *.txt"
+. "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+
+"$python" -c 'import can' 2>/dev/null || { echo "SKIP: $python has no python-can (apt-get install python3-can)"; exit 77; }
+
+# ---- 1. install from a copy of the checkout (pip builds in the tree it is given)
+cp -r "$package" "$work/src"
+"$python" -m pip install --quiet --root-user-action=ignore --no-build-isolation --no-deps --no-index --target "$work/site" "$work/src" \
+  > "$work/pip.out" 2>&1 || fail "pip could not install python/ from the checkout"
+export PYTHONPATH="$work/site"
+
+# ---- the hub and a dump -------------------------------------------------------
+"$tool" hub ipc:py > "$work/hub.out" 2> "$work/hub.err" &
+pids+=("$!")
+wait_for 10 "the hub socket" test -S "$work/py.sock"
+"$tool" dump ipc:py -L > "$work/dump.txt" 2> "$work/dump.err" &
+pids+=("$!")
+wait_for 10 "the dump to attach" grep -q "dumping ipc:py" "$work/dump.err"
+
+# ---- 2. the python-can checks -------------------------------------------------
+timeout 60 "$python" "$(dirname "${BASH_SOURCE[0]}")/python_can_ipc.py" > "$work/checks.out" 2>&1 \
+  || fail "python_can_ipc.py failed"
+# What python-can sent is on the bus for everyone: the dump saw a's frames in order.
+for line in "ipcpy 000#0105" "ipcpy 12345678#0102" "ipcpy 123#R4" "ipcpy 123##1000102030405060708090A0B" \
+            "ipcpy 701#05" "ipcpy 581#4300100092010200"; do
+  grep -qF " $line" "$work/dump.txt" || fail "the dump did not see '$line' sent by python-can"
+done
+
+# ---- 3. can.logger writes a candump log; ds402-can plays it back --------------
+"$python" -u -m can.logger -i ds402ipc -c ipc:py -f "$work/logger.log" > "$work/logger.out" 2>&1 &
+logger=$!
+pids+=("$logger")
+wait_for 20 "can.logger to connect" grep -q "Connected to" "$work/logger.out"
+timeout 10 "$tool" send ipc:py 181#0102 12345678#AABB 123#R2 123##0001122334455667788 \
+  || fail "ds402-can send to can.logger failed"
+kill -INT "$logger"
+wait "$logger"
+[ -s "$work/logger.log" ] || fail "can.logger wrote no log"
+# python-can writes a remote frame without its length ("123#R") and adds the direction (" R").
+for frame in "181#0102 R" "12345678#AABB R" "123#R R" "123##0001122334455667788 R"; do
+  grep -qF " ipcpy $frame" "$work/logger.log" || fail "can.logger's log lacks '$frame'"
+done
+
+before=$(wc -l < "$work/dump.txt")
+timeout 20 "$tool" play "$work/logger.log" ipc:py > "$work/play.out" 2> "$work/play.err" \
+  || fail "ds402-can play of can.logger's log failed"
+lines() { [ "$(wc -l < "$2")" -ge "$1" ]; }
+wait_for 10 "the replayed frames" lines $((before + 4)) "$work/dump.txt"
+tail -n 4 "$work/dump.txt" | sed 's/^([0-9.]*) //' > "$work/replayed.txt"
+printf '%s\n' "ipcpy 181#0102" "ipcpy 12345678#AABB" "ipcpy 123#R" "ipcpy 123##0001122334455667788" \
+  | diff - "$work/replayed.txt" > /dev/null || fail "the replayed frames differ: $(cat "$work/replayed.txt")"
+
+cat "$work/checks.out"
+echo "PASS"
