@@ -57,7 +57,18 @@ target_link_libraries(canopen
   PUBLIC spdlog::spdlog fmt::fmt
   PRIVATE Threads::Threads)
 
+# The pieces of ds402-can that are tested on their own (test/canopen): candump's
+# filters, canplayer's timing, the socketcand protocol and bridge.
+add_library(ds402_can_tools STATIC
+  tools/candump_filter.cpp
+  tools/can_player.cpp
+  tools/socketcand_protocol.cpp
+  tools/socketcand_bridge.cpp)
+target_include_directories(ds402_can_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools)
+target_link_libraries(ds402_can_tools PUBLIC ds402::canopen)
+ds402_warnings(ds402_can_tools)
+
 ds402_program(NAME ds402-can
   SOURCES tools/ds402_can.cpp
-  LIBRARIES ds402::canopen CLI11::CLI11)
+  LIBRARIES ds402::canopen ds402_can_tools CLI11::CLI11)
 add_subdirectory(cia402)

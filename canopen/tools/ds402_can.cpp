@@ -1,20 +1,31 @@
 // ds402-can: look at and talk to a CAN bus on any transport (SocketCAN, ipc:),
 // in can-utils' formats.
 //
-//   ds402-can dump URI [-L] [-t a|d|z] [--decode] [--pcap FILE] [-n COUNT] [--timeout SEC]
+//   ds402-can dump URI[,FILTER...] [-L] [-t a|d|z] [--decode] [--pcap FILE|-] [-l] [-f FILE]
+//                  [-n COUNT] [-T MSECS | --timeout SEC]
 //   ds402-can send URI ID#DATA [ID#DATA ...]
+//   ds402-can play FILE URI [-l N|i] [-t] [-g MSECS] [-v]
 //   ds402-can hub  ipc:NAME
+//   ds402-can socketcand URI [--listen 127.0.0.1:29536]
 //
 // Exit codes: 0 done, 1 a file could not be written, 2 bad arguments, 3 bus error.
 
 #include <poll.h>
 #include <signal.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
+#include <cerrno>
+#include <charconv>
 #include <cmath>
+#include <cstring>
 #include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <iostream>
 #include <memory>
+#include <sstream>
 #include <optional>
 #include <string>
 #include <system_error>
@@ -38,6 +49,10 @@
 #include "canopen/ipc_hub.hpp"
 #include "canopen/pcap_writer.hpp"
 #include "canopen/realtime_executor.hpp"
+#include "can_player.hpp"
+#include "candump_filter.hpp"
+#include "socketcand_bridge.hpp"
+#include "socketcand_protocol.hpp"
 
 namespace {
 
@@ -48,12 +63,15 @@ enum Exit : int { kOk = 0, kFileError = 1, kBadArguments = 2, kBusError = 3 };
 // What a signal handler may touch: both stop() calls are async-signal-safe.
 std::atomic<RealTimeExecutor*> g_executor{nullptr};
 std::atomic<IpcHub*> g_hub{nullptr};
+std::atomic<socketcand::SocketcandBridge*> g_bridge{nullptr};
 
 extern "C" void on_signal(int) {
   if (auto* ex = g_executor.load())
     ex->stop();
   if (auto* hub = g_hub.load())
     hub->stop();
+  if (auto* bridge = g_bridge.load())
+    bridge->stop();
 }
 
 void install_signal_handlers() {
@@ -81,8 +99,20 @@ struct DumpOptions {
   bool decode = false;
   bool error_frames = false;
   std::string pcap;
+  bool log_file = false;     // -l: candump-YYYY-MM-DD_HHMMSS.log
+  std::string log_file_name; // -f FILE
   std::uint64_t count = 0;
   double timeout_s = 0;
+  std::optional<std::uint64_t> timeout_ms;  // -T, candump's
+};
+
+struct PlayOptions {
+  std::string file;
+  std::string uri;
+  std::string loops = "1";
+  bool ignore_timestamps = false;
+  double gap_ms = 1.0;
+  bool verbose = false;
 };
 
 struct SendOptions {
@@ -106,7 +136,56 @@ std::unique_ptr<Bus> open_or_report(const std::string& text, int& exit_code) {
   return nullptr;
 }
 
-int run_dump(const DumpOptions& o) {
+// candump -l's file name: candump-YYYY-MM-DD_HHMMSS.log, local time, in the working folder.
+std::string candump_log_file_name() {
+  const std::time_t now = std::time(nullptr);
+  std::tm local{};
+  localtime_r(&now, &local);
+  char name[64];
+  std::strftime(name, sizeof name, "candump-%Y-%m-%d_%H%M%S.log", &local);
+  return name;
+}
+
+// `--pcap -`: the capture on stdout, flushed per packet, for `| wireshark -k -i -`.
+// Returns false when the reader went away (EPIPE), which ends the dump normally.
+bool put_pcap_stdout(const std::uint8_t* bytes, std::size_t size) {
+  if (std::fwrite(bytes, 1, size, stdout) != size || std::fflush(stdout) != 0) {
+    if (errno == EPIPE)
+      return false;
+    throw std::system_error(errno, std::generic_category(), "cannot write the pcap to stdout");
+  }
+  return true;
+}
+
+int run_dump(const DumpOptions& given) {
+  // URI[,FILTER...] as candump takes it; from here on o.uri is the bus alone.
+  CandumpArgument argument;
+  try {
+    argument = parse_candump_argument(given.uri);
+  } catch (const std::invalid_argument& e) {
+    error(e.what());
+    return kBadArguments;
+  }
+  DumpOptions o = given;
+  o.uri = argument.uri;
+  if (o.error_frames && !argument.error_mask)
+    argument.error_mask = kExtendedIdMask;  // -e: every error class (CAN_ERR_MASK)
+  if (o.timeout_ms) {
+    if (o.timeout_s != 0) {
+      error("-T MSECS and --timeout SEC say the same thing; give one");
+      return kBadArguments;
+    }
+    o.timeout_s = static_cast<double>(*o.timeout_ms) / 1000.0;
+  }
+  const bool pcap_stdout = o.pcap == "-";
+  if (pcap_stdout && (o.log_format || o.decode || !o.timestamp.empty())) {
+    error("--pcap - writes the capture to stdout, which leaves no room for text; drop -L / "
+          "--decode / -t, or write the pcap to a file");
+    return kBadArguments;
+  }
+  if (!o.log_file_name.empty())
+    o.log_file = true;
+
   std::optional<CandumpTimestamp> timestamp = CandumpTimestamp::None;
   if (!o.timestamp.empty())
     timestamp = parse_candump_timestamp(o.timestamp);
@@ -130,11 +209,31 @@ int run_dump(const DumpOptions& o) {
   auto bus = open_or_report(o.uri, code);
   if (!bus)
     return code;
-  if (o.error_frames)
+  if (argument.error_mask)
     (void)bus->set_error_frames(true);
+  if (!argument.join && !argument.filters.empty())
+    (void)bus->set_filters(argument.filters);  // joined filters are applied below, frame by frame
+
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> log_file(nullptr, std::fclose);
+  std::string log_file_name;
+  if (o.log_file) {
+    log_file_name = o.log_file_name.empty() ? candump_log_file_name() : o.log_file_name;
+    log_file.reset(std::fopen(log_file_name.c_str(), "w"));
+    if (!log_file) {
+      error(fmt::format("cannot create the log file {}: {}", log_file_name, std::strerror(errno)));
+      return kFileError;
+    }
+    std::fprintf(stderr, "ds402-can: Enabling Logfile '%s'\n", log_file_name.c_str());
+  }
+  if (pcap_stdout) {
+    ::signal(SIGPIPE, SIG_IGN);  // a reader that goes away ends the dump (EPIPE), not the process
+    const auto header = pcap_global_header();
+    if (!put_pcap_stdout(header.data(), header.size()))
+      return kOk;
+  }
 
   std::unique_ptr<PcapWriter> pcap;
-  if (!o.pcap.empty()) {
+  if (!o.pcap.empty() && !pcap_stdout) {
     try {
       pcap = std::make_unique<PcapWriter>(o.pcap);
     } catch (const std::system_error& e) {
@@ -181,8 +280,22 @@ int run_dump(const DumpOptions& o) {
   executor.watch(*bus, [&](const RxFrame& rx) {
     if (o.count != 0 && received >= o.count)
       return;
+    if (!argument.passes(rx.frame))
+      return;
     ++received;
-    if (o.log_format) {
+    if (log_file) {
+      // candump -l: the log format into the file; nothing on stdout (candump's -s 2).
+      const std::string line = format_candump_log(rx, interface) + "\n";
+      if (std::fputs(line.c_str(), log_file.get()) < 0 || std::fflush(log_file.get()) != 0) {
+        error(fmt::format("cannot write the log file {}: {}", log_file_name, std::strerror(errno)));
+        result = kFileError;
+        executor.stop();
+      }
+    } else if (pcap_stdout) {
+      const auto record = pcap_record(rx);
+      if (!put_pcap_stdout(record.data(), record.size()))
+        executor.stop();
+    } else if (o.log_format) {
       put_line(format_candump_log(rx, interface));
     } else {
       std::string line = columns.line(rx, interface);
@@ -314,6 +427,144 @@ int run_hub(const std::string& text) {
   return kOk;
 }
 
+// canplayer -l: a number of passes, or 'i' for passes until SIGINT.
+std::optional<std::uint64_t> parse_loops(const std::string& text) {
+  if (text == "i")
+    return 0;  // 0: without end
+  std::uint64_t n = 0;
+  const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), n);
+  if (text.empty() || ec != std::errc{} || p != text.data() + text.size() || n == 0)
+    return std::nullopt;
+  return n;
+}
+
+int run_play(const PlayOptions& o) {
+  const auto loops = parse_loops(o.loops);
+  if (!loops) {
+    error(fmt::format("-l '{}' is not a number of passes (1, 2, ...) or i (until SIGINT)", o.loops));
+    return kBadArguments;
+  }
+  if (o.gap_ms < 0 || !std::isfinite(o.gap_ms)) {
+    error(fmt::format("-g {} must be a positive number of milliseconds", o.gap_ms));
+    return kBadArguments;
+  }
+  std::ostringstream all;
+  if (o.file == "-") {
+    all << std::cin.rdbuf();
+  } else {
+    std::ifstream in(o.file, std::ios::binary);
+    if (!in) {
+      error(fmt::format("cannot read the log {}: {}", o.file, std::strerror(errno)));
+      return kFileError;
+    }
+    all << in.rdbuf();
+  }
+  const std::string text = all.str();
+  PlayScript script;
+  try {
+    script = make_play_script(
+        text, o.ignore_timestamps,
+        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double, std::milli>(o.gap_ms)));
+  } catch (const std::invalid_argument& e) {
+    error(fmt::format("{}: {} (nothing sent)", o.file, e.what()));
+    return kBadArguments;
+  }
+  if (script.error_frames_skipped != 0) {
+    std::fprintf(stderr, "ds402-can: %s: %llu error frames left out (no transport sends them)\n",
+                 o.file.c_str(), static_cast<unsigned long long>(script.error_frames_skipped));
+  }
+  if (script.steps.empty())
+    return kOk;
+
+  int code = kOk;
+  auto bus = open_or_report(o.uri, code);
+  if (!bus)
+    return code;
+  const std::string interface = bus->interface_name();
+
+  RealTimeExecutor executor;
+  int result = kOk;
+  std::size_t next = 0;
+  std::uint64_t pass = 1;
+  TimePoint pass_start = executor.now();
+  std::function<void()> send_next = [&] {
+    const PlayStep& step = script.steps[next];
+    std::error_code ec = bus->send(step.frame);
+    for (int retry = 0; ec == BusErrc::TxQueueFull && retry < 10; ++retry) {
+      if (wait_writable(*bus, std::chrono::milliseconds(100)))
+        ec = bus->send(step.frame);
+    }
+    if (ec) {
+      error(fmt::format("cannot send {} on {}: {}", format_cansend(step.frame), o.uri, ec.message()));
+      result = kBusError;
+      executor.stop();
+      return;
+    }
+    if (o.verbose)
+      put_line(format_candump_log(RxFrame{step.frame, std::chrono::nanoseconds(0)}, interface));
+    if (++next == script.steps.size()) {
+      if (*loops != 0 && pass == *loops) {
+        executor.stop();
+        return;
+      }
+      ++pass;
+      next = 0;
+      pass_start = executor.now();  // canplayer: each pass starts its timing afresh
+    }
+    executor.schedule_at(pass_start + script.steps[next].at, send_next);
+  };
+  executor.schedule_at(pass_start + script.steps[0].at, send_next);
+  g_executor = &executor;
+  install_signal_handlers();
+  try {
+    executor.run();
+  } catch (const std::exception& e) {
+    error(fmt::format("play on {} failed: {}", o.uri, e.what()));
+    result = kBusError;
+  }
+  g_executor = nullptr;
+  return result;
+}
+
+int run_socketcand(const std::string& uri_text, const std::string& listen_text) {
+  socketcand::ListenAddress listen;
+  try {
+    listen = socketcand::ListenAddress::parse(listen_text);
+  } catch (const std::invalid_argument& e) {
+    error(e.what());
+    return kBadArguments;
+  }
+  int code = kOk;
+  auto bus = open_or_report(uri_text, code);
+  if (!bus)
+    return code;
+  auto logger = spdlog::stderr_color_mt("socketcand");
+  const std::string name = bus->interface_name();
+  try {
+    socketcand::SocketcandBridge bridge(*bus, name, listen, logger);
+    if (!listen.loopback()) {
+      logger->warn("listening on {}: anyone who reaches that address can read and send on {} "
+                   "(socketcand has no authentication)", listen.host, uri_text);
+    }
+    g_bridge = &bridge;
+    install_signal_handlers();
+    std::printf("ds402-can socketcand: %s as bus '%s' on %s:%u\n", uri_text.c_str(), name.c_str(),
+                listen.host.c_str(), static_cast<unsigned>(bridge.port()));
+    std::fflush(stdout);
+    bridge.run();
+    g_bridge = nullptr;
+    const auto st = bridge.stats();
+    logger->info("stopped: {} clients, {} frames to the bus, {} from it, {} not carried "
+                 "(remote/error/FD), {} dropped for slow clients",
+                 st.clients, st.to_bus, st.from_bus, st.not_carried, st.dropped);
+  } catch (const std::system_error& e) {
+    g_bridge = nullptr;
+    error(fmt::format("socketcand on {}: {}", uri_text, e.what()));
+    return kBusError;
+  }
+  return kOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -323,23 +574,50 @@ int main(int argc, char** argv) {
 
   DumpOptions dump_options;
   auto* dump = app.add_subcommand("dump", "Print every frame on the bus, as candump does.");
-  dump->add_option("uri", dump_options.uri, "the bus (vcan0, ipc:NAME, ...)")->required();
+  dump->add_option("uri", dump_options.uri, "the bus (vcan0, ipc:NAME, ...) and its filters")->required();
   dump->add_flag("-L,--log", dump_options.log_format,
                  "candump's log format '(time) iface 123#DEADBEEF', as canplayer / log2asc read");
   dump->add_option("-t,--timestamp", dump_options.timestamp,
                    "timestamps: a absolute, d delta, z since the first frame");
   dump->add_flag("--decode", dump_options.decode, "add what each frame means in CANopen");
   dump->add_flag("-e,--error-frames", dump_options.error_frames, "also show CAN error frames");
-  dump->add_option("--pcap", dump_options.pcap, "also write a pcap file for Wireshark");
+  dump->add_option("--pcap", dump_options.pcap, "also write a pcap file for Wireshark; - for stdout");
   dump->add_option("-n,--count", dump_options.count, "end after COUNT frames");
   dump->add_option("--timeout", dump_options.timeout_s,
-                   "end after SEC seconds without a frame (as candump -T)");
+                   "end after SEC seconds without a frame");
+  dump->add_option("-T", dump_options.timeout_ms,
+                   "end after MSECS milliseconds without a frame (candump's -T)");
+  dump->add_flag("-l", dump_options.log_file,
+                 "log to candump-YYYY-MM-DD_HHMMSS.log in -L format, nothing on stdout (candump's -l)");
+  dump->add_option("-f,--log-file", dump_options.log_file_name, "log to FILE, as -l (candump's -f)");
+  dump->footer(
+      "URI may carry candump's filters: URI,<id>:<mask>,<id>~<mask>,#<error_mask>,j\n"
+      "  (hex; 8-digit ids are extended), e.g. ipc:demo,580:780 (SDO responses only).\n"
+      "--pcap - streams the capture to stdout: ds402-can dump ipc:demo --pcap - | wireshark -k -i -");
 
   SendOptions send_options;
   auto* send = app.add_subcommand("send", "Send frames in cansend's syntax, in order.");
   send->add_option("uri", send_options.uri, "the bus (vcan0, ipc:NAME, ...)")->required();
   send->add_option("frames", send_options.frames, "ID#DATA ... (see below)")->required();
   send->footer(std::string(cansend_syntax_help()));
+
+  PlayOptions play_options;
+  auto* play = app.add_subcommand("play", "Replay a candump -L log with its timing, as canplayer does.");
+  play->add_option("-I,file", play_options.file, "the log (candump -l / -L, python-can's .log); - for stdin")
+      ->required();
+  play->add_option("uri", play_options.uri, "the bus every frame goes to (vcan0, ipc:NAME, ...)")->required();
+  play->add_option("-l", play_options.loops, "passes through the log: a number, or i until SIGINT");
+  play->add_flag("-t", play_options.ignore_timestamps, "ignore the timestamps: one frame every -g ms");
+  play->add_option("-g", play_options.gap_ms, "with -t, milliseconds between frames (default 1)");
+  play->add_flag("-v", play_options.verbose, "print each frame sent, in -L format");
+
+  std::string socketcand_uri;
+  std::string socketcand_listen = fmt::format("127.0.0.1:{}", socketcand::kDefaultPort);
+  auto* socketcand_cmd = app.add_subcommand(
+      "socketcand", "Serve the bus to socketcand clients (python-can interface='socketcand').");
+  socketcand_cmd->add_option("uri", socketcand_uri, "the bus (ipc:NAME, vcan0, ...)")->required();
+  socketcand_cmd->add_option("--listen", socketcand_listen,
+                             "HOST:PORT to listen on (default loopback 127.0.0.1:29536; port 0: any free)");
 
   std::string hub_uri;
   auto* hub = app.add_subcommand("hub", "Serve an ipc: bus until SIGINT / SIGTERM.");
@@ -359,6 +637,10 @@ int main(int argc, char** argv) {
       return run_send(send_options);
     if (hub->parsed())
       return run_hub(hub_uri);
+    if (play->parsed())
+      return run_play(play_options);
+    if (socketcand_cmd->parsed())
+      return run_socketcand(socketcand_uri, socketcand_listen);
   } catch (const std::exception& e) {
     // Anything not foreseen above still ends with a message, never an abort.
     error(e.what());

@@ -7,6 +7,7 @@ ds402_test(NAME test_canopen LABEL canopen
     test_candump_format.cpp
     test_pcap_writer.cpp
     test_canopen_decode.cpp
+    test_ds402_can_tools.cpp
 
     # transports and executors
     test_ipc.cpp
@@ -38,7 +39,7 @@ ds402_test(NAME test_canopen LABEL canopen
 
     # inputs the fuzzers in test/fuzz found
     test_fuzz_regressions.cpp
-  LIBRARIES ds402::canopen)
+  LIBRARIES ds402::canopen ds402_can_tools)
 
 # SocketCAN on vcan0/vcan1, for real: its own executable, because it needs a
 # kernel with CAN. .ci/vcan-tests.sh runs it inside the vcan VM; elsewhere its

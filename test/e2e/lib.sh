@@ -45,3 +45,18 @@ wait_for() {
     sleep 0.02
   done
 }
+
+# use_python_can PYTHON PACKAGE_DIR: skips the test (exit 77) when PYTHON has no
+# python-can; else pip-installs the ds402ipc interface from PACKAGE_DIR (a copy:
+# pip builds in the tree it is given) into $work/site, offline, and puts it on
+# PYTHONPATH, so the can.interface entry point is registered as for a user.
+use_python_can() {
+  local python=$1 package=$2
+  "$python" -c 'import can' 2>/dev/null \
+    || { echo "SKIP: $python has no python-can (apt-get install python3-can)"; exit 77; }
+  cp -r "$package" "$work/python-src"
+  "$python" -m pip install --quiet --root-user-action=ignore --no-build-isolation --no-deps --no-index \
+    --target "$work/site" "$work/python-src" > "$work/pip.out" 2>&1 \
+    || fail "pip could not install $package from the checkout"
+  export PYTHONPATH="$work/site"
+}

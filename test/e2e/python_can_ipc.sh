@@ -19,13 +19,10 @@ python=${3:-/usr/bin/python3}
 fail_files="*.out *.err *.log *.txt"
 . "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
-"$python" -c 'import can' 2>/dev/null || { echo "SKIP: $python has no python-can (apt-get install python3-can)"; exit 77; }
+lines() { [ -f "$2" ] && [ "$(wc -l < "$2")" -ge "$1" ]; }
 
-# ---- 1. install from a copy of the checkout (pip builds in the tree it is given)
-cp -r "$package" "$work/src"
-"$python" -m pip install --quiet --root-user-action=ignore --no-build-isolation --no-deps --no-index --target "$work/site" "$work/src" \
-  > "$work/pip.out" 2>&1 || fail "pip could not install python/ from the checkout"
-export PYTHONPATH="$work/site"
+# ---- 1. install from the checkout, as a user would (lib.sh) -------------------
+use_python_can "$python" "$package"
 
 # ---- the hub and a dump -------------------------------------------------------
 "$tool" hub ipc:py > "$work/hub.out" 2> "$work/hub.err" &
@@ -45,27 +42,42 @@ for line in "ipcpy 000#0105" "ipcpy 12345678#0102" "ipcpy 123#R4" "ipcpy 123##10
 done
 
 # ---- 3. can.logger writes a candump log; ds402-can plays it back --------------
-"$python" -u -m can.logger -i ds402ipc -c ipc:py -f "$work/logger.log" > "$work/logger.out" 2>&1 &
+# python -m can.logger, run through runpy for two things only: a background job
+# of a script starts with SIGINT ignored and can.logger ends (closing its log) on
+# SIGINT alone, so the default handler comes back; and each log line is flushed
+# as written, so the test waits for the lines instead of sleeping.
+"$python" -u -c 'import runpy, signal, sys
+import can.io.canutils as canutils
+signal.signal(signal.SIGINT, signal.default_int_handler)
+write = canutils.CanutilsLogWriter.on_message_received
+def write_and_flush(self, msg):
+    write(self, msg)
+    self.file.flush()
+canutils.CanutilsLogWriter.on_message_received = write_and_flush
+sys.argv[0] = "can.logger"
+runpy.run_module("can.logger", run_name="__main__")' \
+  -i ds402ipc -c ipc:py -f "$work/logger.log" > "$work/logger.out" 2>&1 &
 logger=$!
 pids+=("$logger")
 wait_for 20 "can.logger to connect" grep -q "Connected to" "$work/logger.out"
-timeout 10 "$tool" send ipc:py 181#0102 12345678#AABB 123#R2 123##0001122334455667788 \
+timeout 10 "$tool" send ipc:py 181#0102 12345678#AABB 123#R2 123##000112233445566778899AABB \
   || fail "ds402-can send to can.logger failed"
+wait_for 10 "can.logger's log lines" lines 4 "$work/logger.log"
 kill -INT "$logger"
+timeout 20 tail --pid="$logger" -f /dev/null || fail "can.logger did not end on SIGINT"
 wait "$logger"
 [ -s "$work/logger.log" ] || fail "can.logger wrote no log"
 # python-can writes a remote frame without its length ("123#R") and adds the direction (" R").
-for frame in "181#0102 R" "12345678#AABB R" "123#R R" "123##0001122334455667788 R"; do
+for frame in "181#0102 R" "12345678#AABB R" "123#R R" "123##000112233445566778899AABB R"; do
   grep -qF " ipcpy $frame" "$work/logger.log" || fail "can.logger's log lacks '$frame'"
 done
 
 before=$(wc -l < "$work/dump.txt")
 timeout 20 "$tool" play "$work/logger.log" ipc:py > "$work/play.out" 2> "$work/play.err" \
   || fail "ds402-can play of can.logger's log failed"
-lines() { [ "$(wc -l < "$2")" -ge "$1" ]; }
 wait_for 10 "the replayed frames" lines $((before + 4)) "$work/dump.txt"
 tail -n 4 "$work/dump.txt" | sed 's/^([0-9.]*) //' > "$work/replayed.txt"
-printf '%s\n' "ipcpy 181#0102" "ipcpy 12345678#AABB" "ipcpy 123#R" "ipcpy 123##0001122334455667788" \
+printf '%s\n' "ipcpy 181#0102" "ipcpy 12345678#AABB" "ipcpy 123#R" "ipcpy 123##000112233445566778899AABB" \
   | diff - "$work/replayed.txt" > /dev/null || fail "the replayed frames differ: $(cat "$work/replayed.txt")"
 
 cat "$work/checks.out"
