@@ -259,7 +259,7 @@ class Writer {
     key("ObjectType", "0x7");
     key("DataType", fmt::format("0x{:04X}", static_cast<unsigned>(e.type())));
     key("AccessType", access_name(e.access()));
-    const auto def = e.default_bytes();
+    const auto def = default_of(e);
     if (!(e.type() == DataType::Domain && def.empty()))
       key("DefaultValue", default_value(e));
     if (e.has_low_limit())
@@ -271,8 +271,15 @@ class Writer {
       key("StorageLocation", "PERSIST");
   }
 
+  // The bytes DefaultValue shows (EdsWriteOptions::defaults).
+  std::span<const std::uint8_t> default_of(const Entry& e) const {
+    if (options_.defaults == EdsWriteOptions::Defaults::PowerOn && e.storable())
+      return e.bytes();
+    return e.default_bytes();
+  }
+
   std::string default_value(const Entry& e) {
-    const auto def = e.default_bytes();
+    const auto def = default_of(e);
     if (options_.node_id != 0 && e.type() == DataType::Unsigned32) {
       if (const auto base = node_id_base(e.index(), e.sub_index())) {
         const auto v = static_cast<std::uint32_t>(load_le(def.data(), 4));

@@ -3,8 +3,12 @@
 // object dictionary, CiA 301 services) per node.
 //
 //   ds402-drive-emulator [--bus URI] [--nodes SET] [--config FILE] [--seed N]
-//                        [--time-scale X] [--write-eds FILE] [--store-dir DIR]
-//                        [--log-level LEVEL]
+//                        [--time-scale X] [--store-dir DIR] [--log-level LEVEL]
+//   ds402-drive-emulator --write-eds FILE [--node N] [--config FILE]
+//
+// --write-eds writes the EDS of node N (default 1) as a freshly powered-on
+// drive of that node presents itself (its PDO mappings and timers included,
+// no stored parameters) and exits, without a bus.
 //
 // Bus: --bus, else the configuration's [bus] uri, else vcan0 when that
 // interface is up, else ipc:ds402. On ipc: the emulator serves the hub itself
@@ -18,8 +22,9 @@
 // stores in DIR/node-NN.params (created if missing) and loads it at power-on
 // and at every NMT reset; without it the drives do not save.
 //
-// Exit codes: 0 ended by SIGINT/SIGTERM, 1 a file could not be written,
-// 2 bad arguments or configuration, 3 bus error.
+// Exit codes: 0 ended by SIGINT/SIGTERM (or the EDS written), 1 a file could
+// not be written (--store-dir), 2 bad arguments or configuration (a --write-eds
+// path that cannot be written included), 3 bus error.
 
 #include <signal.h>
 #include <unistd.h>
@@ -50,6 +55,8 @@
 #include "canopen/ipc_bus.hpp"
 #include "canopen/ipc_hub.hpp"
 #include "canopen/realtime_executor.hpp"
+#include "canopen/sim_bus.hpp"
+#include "canopen/sim_executor.hpp"
 #include "canopen/socketcan_bus.hpp"
 #include "cia402/config_table.hpp"
 #include "emulator/emulated_robot.hpp"
@@ -87,6 +94,7 @@ struct Options {
   std::string nodes = "1-5";
   std::string config;
   std::string write_eds;
+  std::optional<unsigned> eds_node;
   std::string store_dir;
   std::uint64_t seed = 1;
   double time_scale = 1.0;
@@ -114,20 +122,20 @@ std::string default_bus(const emulator::RobotSetup& robot, const std::shared_ptr
   return "ipc:ds402";
 }
 
-int write_eds_file(emulator::EmulatedRobot& robot, const std::string& path) {
-  emulator::EmulatedDrive* drive = robot.find(1);
-  if (drive == nullptr) drive = robot.drives().front().get();
+int write_eds_file(emulator::EmulatedDrive& drive, const std::string& path) {
   canopen::EdsWriteOptions options;
-  options.node_id = drive->node_id();
+  options.node_id = drive.node_id();
   options.file_info.file_name = std::filesystem::path(path).filename().string();
   options.file_info.description = "ds402-drive-emulator: CiA 402 servo drive of the paper's robot";
   options.file_info.created_by = kProgram;
   options.vendor_name = "ds402 project (emulated)";
+  // The drive configures its PDOs after creating the entries: DefaultValue is that power-on setting.
+  options.defaults = canopen::EdsWriteOptions::Defaults::PowerOn;
   options.comments.push_back(fmt::format("Object dictionary of emulated node {} ({}), as it is at power-on.",
-                                         drive->node_id(), drive->setup().settings.name));
+                                         drive.node_id(), drive.setup().settings.name));
   std::string text;
   try {
-    text = canopen::write_eds(drive->dictionary(), options);
+    text = canopen::write_eds(drive.dictionary(), options);
   } catch (const std::invalid_argument& e) {
     error(fmt::format("cannot write the EDS: {}", e.what()));
     return kFileError;
@@ -138,10 +146,30 @@ int write_eds_file(emulator::EmulatedRobot& robot, const std::string& path) {
   if (!out) {
     error(fmt::format("cannot write {}: {}; give a writable path to --write-eds", path,
                       std::error_code(errno, std::generic_category()).message()));
-    return kFileError;
+    return kBadArguments;
   }
-  spdlog::info("EDS of node {} written to {}", drive->node_id(), path);
+  spdlog::info("EDS of node {} written to {}", drive.node_id(), path);
   return kOk;
+}
+
+// --write-eds: one drive of `node`, freshly built on an in-process bus that
+// nobody else reaches and without a parameter file, so the EDS shows the
+// drive as it powers on.
+int write_eds_and_exit(const emulator::RobotSetup& setup, std::uint8_t node, const Options& o) {
+  canopen::SimExecutor executor;
+  canopen::SimBus bus(executor);
+  emulator::EmulatedDriveOptions drive_options;
+  drive_options.seed = o.seed;
+  std::unique_ptr<emulator::EmulatedRobot> robot;
+  try {
+    robot = std::make_unique<emulator::EmulatedRobot>(
+        setup, std::vector<std::uint8_t>{node}, executor, [&](std::uint8_t) { return bus.attach(); },
+        spdlog::default_logger(), drive_options);
+  } catch (const std::invalid_argument& e) {
+    error(e.what());
+    return kBadArguments;
+  }
+  return write_eds_file(robot->drive(node), o.write_eds);
 }
 
 int run(const Options& o) {
@@ -169,6 +197,20 @@ int run(const Options& o) {
     return kBadArguments;
   }
   log->info("configuration {}: {} axes", config_path, setup.drives.size());
+
+  if (o.eds_node && o.write_eds.empty()) {
+    error("--node chooses the node whose EDS --write-eds writes; give --write-eds FILE too "
+          "(--nodes sets the drives to emulate)");
+    return kBadArguments;
+  }
+  if (!o.write_eds.empty()) {
+    const unsigned node = o.eds_node.value_or(1);
+    if (!canopen::is_valid_node_id(node)) {
+      error(fmt::format("--node {} is not a node-ID: give 1..127", node));
+      return kBadArguments;
+    }
+    return write_eds_and_exit(setup, static_cast<std::uint8_t>(node), o);
+  }
 
   // ---- bus ---------------------------------------------------------------------
   const std::string bus_text = o.bus.empty() ? default_bus(setup, log) : o.bus;
@@ -230,10 +272,6 @@ int run(const Options& o) {
     return kBadArguments;
   }
 
-  if (!o.write_eds.empty()) {
-    if (const int code = write_eds_file(*robot, o.write_eds); code != kOk) return code;
-  }
-
   // A hub run by another process going away ends the emulator with a bus error.
   int result = kOk;
   std::function<void()> check_bus = [&] {
@@ -287,7 +325,9 @@ int main(int argc, char** argv) {
   app.add_option("--config", o.config,
                  "robot configuration (default: examples/robot.toml, installed in share/ds402 or from the source "
                  "tree)");
-  app.add_option("--write-eds", o.write_eds, "write the EDS of node 1 (or the lowest node) to FILE and go on");
+  app.add_option("--write-eds", o.write_eds,
+                 "write the EDS of a freshly powered-on drive (node 1, or --node N) to FILE and exit; no bus");
+  app.add_option("--node", o.eds_node, "with --write-eds: the node whose EDS is written (1..127)");
   app.add_option("--store-dir", o.store_dir,
                  "directory of the stored parameters (0x1010 \"save\"), one file per node: DIR/node-NN.params, "
                  "loaded at power-on and NMT reset; created if missing (default: the drives do not save)");

@@ -638,3 +638,37 @@ TEST_CASE("CiA 306: read_eds_file reads a file and names it in errors", "[eds]")
                     Catch::Contains("cannot open the file"));
   std::filesystem::remove_all(dir);
 }
+
+TEST_CASE("CiA 306: Defaults::PowerOn writes the parameters a device set after creating them",
+          "[eds]") {
+  // A device that maps its PDOs after add_communication_objects(), as the emulated
+  // drive does: the entry defaults say "nothing mapped", the device says 2 objects.
+  ObjectDictionary od;
+  sample_node(od);
+  (void)od.set(0x1A00, 1, std::uint32_t{0x6041'0010});
+  (void)od.set(0x1A00, 2, std::uint32_t{0x6064'0020});
+  (void)od.set(0x1A00, 0, std::uint8_t{2});
+  (void)od.set(0x1800, 5, std::uint16_t{100});
+  (void)od.set(0x1001, 0, std::uint8_t{0x01});  // a live value (not storable): its default stays
+
+  const std::string spec = write_eds(od, options());
+  CHECK(section_text(spec, "1A00sub0").find("DefaultValue=0x0\n") != std::string::npos);
+  CHECK(section_text(spec, "1800sub5").find("DefaultValue=0x0\n") != std::string::npos);
+
+  auto o = options();
+  o.defaults = EdsWriteOptions::Defaults::PowerOn;
+  const std::string eds = write_eds(od, o);
+  CHECK(section_text(eds, "1A00sub0").find("DefaultValue=0x2\n") != std::string::npos);
+  CHECK(section_text(eds, "1A00sub1").find("DefaultValue=0x60410010\n") != std::string::npos);
+  CHECK(section_text(eds, "1A00sub2").find("DefaultValue=0x60640020\n") != std::string::npos);
+  CHECK(section_text(eds, "1800sub5").find("DefaultValue=0x64\n") != std::string::npos);
+  CHECK(section_text(eds, "1001").find("DefaultValue=0x0\n") != std::string::npos);
+  CHECK(section_text(eds, "1800sub1").find("DefaultValue=$NODEID+0x180\n") != std::string::npos);
+
+  // Read back, the dictionary starts with the device's mapping.
+  ObjectDictionary back;
+  build_dictionary(parse_eds(eds, kNode), back);
+  CHECK(back.get<std::uint8_t>(0x1A00, 0) == 2);
+  CHECK(u32(back, 0x1A00, 2) == 0x6064'0020);
+  CHECK(back.get<std::uint16_t>(0x1800, 5) == 100);
+}

@@ -106,6 +106,16 @@ struct EdsWriteOptions {
   bool lss_supported = false;
   /// [Comments] Line1.. (one line each, no line breaks).
   std::vector<std::string> comments;
+  /// Where DefaultValue comes from. EntrySpec: each entry's defined default.
+  /// PowerOn: for the parameters (storable entries, what 0x1010 saves and 0x1011
+  /// restores) the value the dictionary holds now, which for a dictionary taken
+  /// right after power-on without a parameter file is the device's factory
+  /// setting, as ParameterStore::take_defaults() keeps it (a drive's PDO
+  /// mappings and timers, configured after the entries were created); the
+  /// other entries keep their defined default. DefaultValue is what a device
+  /// holds after power-on or a restore (CiA 306).
+  enum class Defaults : std::uint8_t { EntrySpec, PowerOn };
+  Defaults defaults = Defaults::EntrySpec;
 };
 
 /// The EDS of `dict`. [DeviceInfo] is device_info_of(dict) with the options'
