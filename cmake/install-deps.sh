@@ -10,6 +10,7 @@ packages="
   libtomlplusplus-dev libbenchmark-dev
   can-utils tshark jq clang libclang-rt-14-dev
   gnuplot-nox
+  python3-can python3-pip python3-setuptools python3-wheel
 "
 
 if [ "$(id -u)" -eq 0 ]; then sudo=""; else sudo="sudo"; fi

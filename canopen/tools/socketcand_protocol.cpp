@@ -34,7 +34,8 @@ std::optional<std::uint32_t> parse_hex(std::string_view word, std::size_t max_di
   return value;
 }
 
-// No '<' or '>' may reach a client inside an error text: they delimit messages.
+// No '<' or '>' may reach a client inside an error text: they delimit messages
+// (the fixed texts below have none either).
 std::string sanitized(std::string_view text) {
   std::string out;
   for (char c : text.substr(0, 64)) out += (c == '<' || c == '>' || c < 0x20 || c > 0x7E) ? '?' : c;
@@ -60,7 +61,7 @@ std::optional<std::string> frame_message(const RxFrame& rx) {
 Frame parse_send(std::string_view words_text) {
   const auto words = split_words(words_text);
   if (words.size() < 2) {
-    throw std::invalid_argument("send needs an id and a length: < send 601 8 40 0 10 0 0 0 0 0 >");
+    throw std::invalid_argument("send needs an id, a length and the bytes: send 601 8 40 0 10 0 0 0 0 0");
   }
   const auto id = parse_hex(words[0], 8);
   if (!id || *id > kExtendedIdMask) {
@@ -114,7 +115,7 @@ SocketcandSession::Output SocketcandSession::feed(std::string_view bytes) {
       } else if (c != ' ' && c != '\t' && c != '\r' && c != '\n' && !in_garbage_) {
         // One error per run of stray bytes, not one per byte.
         in_garbage_ = true;
-        reply_error(out, "expected a message '< ... >'");
+        reply_error(out, "expected a message in angle brackets");
       }
       continue;
     }
@@ -145,7 +146,7 @@ void SocketcandSession::handle(std::string_view message, Output& out) {
     out.replies.emplace_back("< echo >");
   } else if (command == "open") {
     if (words.size() != 2) {
-      reply_error(out, fmt::format("open takes one bus name: < open {} >", bus_name_));
+      reply_error(out, fmt::format("open takes one bus name: open {}", bus_name_));
     } else if (mode_ != Mode::NoBus) {
       reply_error(out, "a bus is already open on this connection");
     } else if (words[1] != bus_name_) {
@@ -157,14 +158,14 @@ void SocketcandSession::handle(std::string_view message, Output& out) {
     }
   } else if (command == "rawmode" || command == "bcmmode") {
     if (mode_ == Mode::NoBus) {
-      reply_error(out, fmt::format("open the bus first: < open {} >", bus_name_));
+      reply_error(out, fmt::format("open the bus first: open {}", bus_name_));
     } else {
       mode_ = command == "rawmode" ? Mode::Raw : Mode::Bcm;
       out.replies.emplace_back(kOk);
     }
   } else if (command == "send") {
     if (mode_ == Mode::NoBus) {
-      reply_error(out, fmt::format("open the bus first: < open {} >", bus_name_));
+      reply_error(out, fmt::format("open the bus first: open {}", bus_name_));
       return;
     }
     try {

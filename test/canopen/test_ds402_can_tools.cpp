@@ -2,6 +2,7 @@
 // (linux-can/socketcand doc/protocol.md), candump's filter syntax (can-utils
 // candump.c) and canplayer's timing (can-utils canplayer.c).
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <string>
@@ -57,8 +58,15 @@ TEST_CASE("socketcand: messages split and joined anywhere in the byte stream", "
 
 TEST_CASE("socketcand: bad messages are answered < error ... > and the session goes on", "[socketcand]") {
   SocketcandSession s("ipcdemo");
-  auto first = [](const SocketcandSession::Output& o) { return o.replies.empty() ? "" : o.replies[0]; };
-  CHECK(first(s.feed("< rawmode >")) == "< error open the bus first: < open ipcdemo > >");
+  // Every reply is one message: a client splits at the first '>' (python-can does).
+  auto first = [](const SocketcandSession::Output& o) {
+    for (const auto& r : o.replies) {
+      CHECK(std::count(r.begin(), r.end(), '<') == 1);
+      CHECK(std::count(r.begin(), r.end(), '>') == 1);
+    }
+    return o.replies.empty() ? std::string() : o.replies[0];
+  };
+  CHECK(first(s.feed("< rawmode >")) == "< error open the bus first: open ipcdemo >");
   CHECK(first(s.feed("< open can0 >")) == "< error no bus 'can0': this bridge serves 'ipcdemo' >");
   CHECK(first(s.feed("< open ipcdemo >")) == "< ok >");
   CHECK(first(s.feed("< open ipcdemo >")) == "< error a bus is already open on this connection >");
@@ -67,7 +75,7 @@ TEST_CASE("socketcand: bad messages are answered < error ... > and the session g
   CHECK(first(s.feed("< send 2FFFFFFF 0 >")).find("at most 1FFFFFFF") != std::string::npos);
   CHECK(first(s.feed("< send 601 1 1FF >")).find("data byte 0 '1FF'") != std::string::npos);
   CHECK(first(s.feed("< add 1 0 123 8 >")).find("'add' is not supported") != std::string::npos);
-  CHECK(first(s.feed("garbage")) == "< error expected a message '< ... >' >");
+  CHECK(first(s.feed("garbage")) == "< error expected a message in angle brackets >");
   CHECK(first(s.feed("< echo >")) == "< echo >");
   CHECK(s.errors() == 9);
   CHECK(s.feed("< send 123 1 ff >").frames.size() == 1);

@@ -39,3 +39,48 @@ add_test(NAME "e2e: ds402-master home-all against ds402-drive-emulator over ipc:
 set_tests_properties("e2e: ds402-master home-all against ds402-drive-emulator over ipc:" PROPERTIES
   LABELS e2e
   TIMEOUT 300)
+
+# The tools CAN engineers already use, on a machine without vcan. Each needs
+# Debian's python3-can (cmake/install-deps.sh); without it CTest reports skipped.
+find_program(DS402_DEBIAN_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT DS402_DEBIAN_PYTHON)
+  find_program(DS402_DEBIAN_PYTHON python3)
+endif()
+
+# candump filters, -l, -f, -T; ds402-can play's timing and loops; --pcap - into
+# tshark on a pipe, decoding CANopen while the dump runs.
+add_test(NAME "e2e: ds402-can filters, -l, -T, play and --pcap - into tshark over ipc:"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/ipc_dump_tools.sh $<TARGET_FILE:ds402-can>)
+set_tests_properties("e2e: ds402-can filters, -l, -T, play and --pcap - into tshark over ipc:" PROPERTIES
+  LABELS e2e
+  TIMEOUT 120)
+
+# python/ installed with pip from the checkout: python-can's interface ds402ipc
+# against a hub (send/receive, Notifier), can.logger's log played back by ds402-can.
+add_test(NAME "e2e: python-can interface ds402ipc against the ipc: hub"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/python_can_ipc.sh $<TARGET_FILE:ds402-can>
+    ${PROJECT_SOURCE_DIR}/python ${DS402_DEBIAN_PYTHON})
+set_tests_properties("e2e: python-can interface ds402ipc against the ipc: hub" PROPERTIES
+  LABELS e2e
+  SKIP_RETURN_CODE 77
+  TIMEOUT 120)
+
+# ds402-can socketcand in front of the emulator: python-can's socketcand
+# interface reads 0x1000 of node 1 by SDO; two clients and a raw one.
+add_test(NAME "e2e: python-can socketcand reads 0x1000 through ds402-can socketcand"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/socketcand_bridge.sh $<TARGET_FILE:ds402-can>
+    $<TARGET_FILE:ds402-drive-emulator> ${PROJECT_SOURCE_DIR}/examples/robot.toml ${DS402_DEBIAN_PYTHON})
+set_tests_properties("e2e: python-can socketcand reads 0x1000 through ds402-can socketcand" PROPERTIES
+  LABELS e2e
+  SKIP_RETURN_CODE 77
+  TIMEOUT 120)
+
+# ds402-drive-emulator --write-eds --node 3: every const/rw entry's DefaultValue
+# equals what node 3 answers by SDO after NMT reset node.
+add_test(NAME "e2e: the emulator's EDS DefaultValues equal a reset drive's SDO answers"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/eds_matches_drive.sh $<TARGET_FILE:ds402-drive-emulator>
+    ${PROJECT_SOURCE_DIR}/examples/robot.toml ${PROJECT_SOURCE_DIR}/python ${DS402_DEBIAN_PYTHON})
+set_tests_properties("e2e: the emulator's EDS DefaultValues equal a reset drive's SDO answers" PROPERTIES
+  LABELS e2e
+  SKIP_RETURN_CODE 77
+  TIMEOUT 180)
