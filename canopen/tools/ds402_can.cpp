@@ -228,8 +228,13 @@ int run_dump(const DumpOptions& given) {
   if (pcap_stdout) {
     ::signal(SIGPIPE, SIG_IGN);  // a reader that goes away ends the dump (EPIPE), not the process
     const auto header = pcap_global_header();
-    if (!put_pcap_stdout(header.data(), header.size()))
-      return kOk;
+    try {
+      if (!put_pcap_stdout(header.data(), header.size()))
+        return kOk;
+    } catch (const std::system_error& e) {
+      error(e.what());
+      return kFileError;
+    }
   }
 
   std::unique_ptr<PcapWriter> pcap;
@@ -293,8 +298,14 @@ int run_dump(const DumpOptions& given) {
       }
     } else if (pcap_stdout) {
       const auto record = pcap_record(rx);
-      if (!put_pcap_stdout(record.data(), record.size()))
+      try {
+        if (!put_pcap_stdout(record.data(), record.size()))
+          executor.stop();  // the reader went away: the end of the capture, not an error
+      } catch (const std::system_error& e) {
+        error(e.what());
+        result = kFileError;
         executor.stop();
+      }
     } else if (o.log_format) {
       put_line(format_candump_log(rx, interface));
     } else {

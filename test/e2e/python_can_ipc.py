@@ -96,6 +96,9 @@ def main():
         check(False, "a channel with '/' opened")
     except can.CanInitializationError as e:
         check("contains '/'" in str(e) or "starts with '.'" in str(e), f"bad channel error: {e}")
+    configs = can.detect_available_configs(interfaces=["ds402ipc"])
+    check({"interface": "ds402ipc", "channel": "ipc:py"} in configs,
+          f"detect_available_configs lists the hub's socket: {configs}")
     expected = os.path.join(os.environ["DS402_IPC_DIR"], "x.sock")
     from ds402_can import socket_path
     check(socket_path("ipc:x") == expected, "ipc:NAME follows DS402_IPC_DIR")
