@@ -129,13 +129,14 @@ gap_us=$(( times[1] - times[0] ))
 [ "$gap_us" -ge 200000 ] && [ "$gap_us" -lt 400000 ] || fail "the first gap on the bus is $gap_us us, the log's is 200000"
 
 before=$(wc -l < "$work/named.txt")
-start_ns=$(date +%s%N)
 timeout 20 "$tool" play "$work/timed.log" ipc:t -t -g 0 -v > "$work/playt.out" 2> "$work/playt.err" \
   || fail "play -t -g 0 failed"
-elapsed_ms=$(( ($(date +%s%N) - start_ns) / 1000000 ))
-[ "$elapsed_ms" -lt 400 ] || fail "play -t -g 0 took $elapsed_ms ms: it kept the log's timing"
 [ "$(wc -l < "$work/playt.out")" -eq 3 ] || fail "play -v did not print the 3 frames"
 wait_for 10 "the -t frames" lines $((before + 3)) "$work/named.txt"
+# -t: the log's 0.2 s gaps are ignored; on the bus the three frames are back to back.
+times=($(tail -n 3 "$work/named.txt" | sed 's/^(\([0-9]*\)\.\([0-9]*\)).*/\1\2/'))
+span_us=$(( times[2] - times[0] ))
+[ "$span_us" -lt 200000 ] || fail "play -t -g 0 spread the frames over $span_us us: it kept the log's timing"
 
 printf '%s\n' "(1.000000) can0 123#01" "(2.000000) can0 123#0" > "$work/bad.log"
 before=$(wc -l < "$work/named.txt")
