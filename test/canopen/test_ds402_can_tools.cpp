@@ -9,6 +9,7 @@
 
 #include "can_player.hpp"
 #include "candump_filter.hpp"
+#include "socketcand_bridge.hpp"
 #include "socketcand_protocol.hpp"
 
 using namespace canopen;
@@ -197,4 +198,26 @@ TEST_CASE("play: a bad line names its number and nothing is scheduled", "[play]"
   } catch (const std::invalid_argument& e) {
     CHECK(std::string(e.what()).find("line 2:") == 0);
   }
+}
+
+TEST_CASE("socketcand: --listen HOST:PORT, loopback or not", "[socketcand]") {
+  const auto a = ListenAddress::parse("127.0.0.1:29536");
+  CHECK(a.host == "127.0.0.1");
+  CHECK(a.port == 29536);
+  CHECK(a.loopback());
+  CHECK(ListenAddress::parse("127.1.2.3:0").port == 0);
+  CHECK_FALSE(ListenAddress::parse("0.0.0.0:29536").loopback());
+  auto message = [](const char* text) -> std::string {
+    try {
+      (void)ListenAddress::parse(text);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  CHECK(message("127.0.0.1").find("is not HOST:PORT") != std::string::npos);
+  CHECK(message(":29536").find("is not HOST:PORT") != std::string::npos);
+  CHECK(message("localhost:29536").find("not an IPv4 address") != std::string::npos);
+  CHECK(message("127.0.0.1:65536").find("is not 0-65535") != std::string::npos);
+  CHECK(message("127.0.0.1:-1").find("is not 0-65535") != std::string::npos);
 }

@@ -62,6 +62,15 @@ def raw_session(port, bus_name):
     check(reply == "< error expected a message in angle brackets >", f"garbage: {reply}")
     s.sendall(b"< echo >")
     check(message() == "< echo >", "the session goes on after errors")
+    # A message that never ends: answered, then the client is dropped.
+    s.sendall(b"< send " + b"1" * 400)
+    reply = message()
+    check(reply == "< error message longer than 256 bytes >", f"endless message: {reply}")
+    try:
+        closed = s.recv(16) == b""
+    except ConnectionResetError:
+        closed = True
+    check(closed, "the bridge dropped the client of an endless message")
     s.close()
 
 
