@@ -122,11 +122,13 @@ ipct 12345678#03
 ipct 123#01
 ipct 123#02
 ipct 12345678#03" ] || fail "play -l 2 sent: $(strip "$work/played.txt")"
-# Two passes of 0.4 s each: at least 0.8 s (never early); the gaps on the bus are 0.2 s.
+# Two passes of 0.4 s each: at least 0.8 s, since no frame leaves before its time
+# after the pass's start. On the bus the log's 0.2 s gap shows, less what the
+# first frame was late (a frame is never early, it may be late): 0.1-0.4 s.
 [ "$elapsed_ms" -ge 800 ] || fail "play -l 2 of a 0.4 s log took only $elapsed_ms ms"
 times=($(sed 's/^(\([0-9]*\)\.\([0-9]*\)).*/\1\2/' "$work/played.txt"))
 gap_us=$(( times[1] - times[0] ))
-[ "$gap_us" -ge 200000 ] && [ "$gap_us" -lt 400000 ] || fail "the first gap on the bus is $gap_us us, the log's is 200000"
+[ "$gap_us" -ge 100000 ] && [ "$gap_us" -lt 400000 ] || fail "the first gap on the bus is $gap_us us, the log's is 200000"
 
 before=$(wc -l < "$work/named.txt")
 timeout 20 "$tool" play "$work/timed.log" ipc:t -t -g 0 -v > "$work/playt.out" 2> "$work/playt.err" \
