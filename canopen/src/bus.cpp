@@ -11,6 +11,28 @@ bool Filter::matches(const Frame& f) const {
   return hit != inverted;
 }
 
+std::size_t Bus::receive_many(std::span<RxFrame> out) {
+  std::size_t n = 0;
+  while (n < out.size()) {
+    auto rx = receive();
+    if (!rx) break;
+    out[n++] = *rx;
+  }
+  return n;
+}
+
+const char* to_string(LinkState state) noexcept {
+  switch (state) {
+    case LinkState::Up:
+      return "up";
+    case LinkState::Down:
+      return "down";
+    case LinkState::Disconnected:
+      return "disconnected";
+  }
+  return "unknown";
+}
+
 namespace {
 
 class BusCategory final : public std::error_category {

@@ -121,7 +121,7 @@ std::error_code IpcBus::send(const Frame& frame) {
   return {};
 }
 
-void IpcBus::release() {
+void IpcBus::flush() {
   held_ = false;
   if (queued_ > 0) write_queued();
 }

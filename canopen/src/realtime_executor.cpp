@@ -17,8 +17,6 @@
 #include <utility>
 #include <vector>
 
-#include "canopen/ipc_bus.hpp"
-
 namespace canopen {
 
 namespace {
@@ -30,14 +28,11 @@ constexpr std::uint64_t kWakeKey = 0;
 constexpr std::uint64_t kTimerKey = 1;
 constexpr std::uint64_t kFirstWatchKey = 2;
 
-// Frames taken from one bus per wakeup before the loop looks at timers and the
-// other buses again; epoll is level-triggered, so the rest are not lost.
-constexpr int kFramesPerWakeup = 64;
-// An ipc: bus gives up to this many in one recvmmsg() (IpcBus::receive_many):
-// one system call per wakeup instead of one per frame and one more to find
-// the socket empty. Bus has no batch receive of its own, so the executor
-// knows this one transport (a virtual Bus::receive_many would serve all).
-constexpr std::size_t kIpcBatch = 64;
+// Frames taken from one bus per wakeup (one Bus::receive_many(), which a
+// transport serves with one system call: recvmmsg on ipc: and SocketCAN)
+// before the loop looks at timers and the other buses again; epoll is
+// level-triggered, so the rest are not lost.
+constexpr std::size_t kFramesPerWakeup = 64;
 
 [[noreturn]] void throw_errno(const char* what) {
   throw std::system_error(errno, std::generic_category(), what);
@@ -75,10 +70,14 @@ itimerspec absolute_expiry(std::optional<TimePoint> when) {
 struct RealTimeExecutor::Impl {
   struct Watch {
     Bus* bus = nullptr;
-    IpcBus* ipc = nullptr;  // the same bus when it is an ipc: one: drained in batches
     int fd = -1;
     bool polled = false;  // registered with epoll
     FrameHandler handler;
+    // The frames of the last receive_many(); [next, count) not yet handed to
+    // the handler (left there only when a handler threw).
+    std::array<RxFrame, kFramesPerWakeup> batch{};
+    std::size_t next = 0;
+    std::size_t count = 0;
   };
 
   Fd epoll{::epoll_create1(EPOLL_CLOEXEC)};
@@ -101,8 +100,7 @@ struct RealTimeExecutor::Impl {
   std::unordered_map<std::uint64_t, std::shared_ptr<Watch>> watches;
   std::unordered_map<Bus*, std::uint64_t> watch_key_of;
   std::uint64_t next_watch_key = kFirstWatchKey;
-  std::array<RxFrame, kIpcBatch> ipc_batch{};  // drain()'s scratch for ipc: buses
-  std::vector<IpcBus*> ipc_buses;              // the watched ones, held for a turn
+  std::vector<Bus*> held;  // the watched buses, held for a turn
 
   Impl() {
     if (epoll.get() < 0)
@@ -205,23 +203,21 @@ struct RealTimeExecutor::Impl {
       return;
     // Keep the watch (and its handler) alive even if the handler unwatches.
     const std::shared_ptr<Watch> w = found->second;
-    int taken = 0;
-    if (w->ipc != nullptr) {
-      // Frames of the batch after a handler unwatched the bus are dropped, as
-      // they would be by closing it.
-      const std::size_t n = w->ipc->receive_many(ipc_batch);
-      for (std::size_t i = 0; i < n && w->bus != nullptr; ++i)
-        w->handler(ipc_batch[i]);
-      taken = static_cast<int>(n);
+    // What a handler that threw left of the last batch goes first; a fresh
+    // batch is one receive_many(). Frames of the batch after a handler
+    // unwatched the bus are dropped, as they would be by closing it.
+    if (w->next == w->count) {
+      w->next = 0;
+      w->count = w->bus->receive_many(w->batch);
     }
-    while (w->ipc == nullptr && taken < kFramesPerWakeup) {
-      if (w->bus == nullptr)
-        return;  // unwatched by the handler
-      auto rx = w->bus->receive();
-      if (!rx)
-        break;
-      ++taken;
-      w->handler(*rx);
+    const std::size_t taken = w->count - w->next;
+    try {
+      while (w->next < w->count && w->bus != nullptr)
+        w->handler(w->batch[w->next++]);
+    } catch (...) {
+      if (w->bus != nullptr && w->next < w->count)
+        post_drain(key);  // the rest of the batch, on the next turn
+      throw;
     }
     if (w->bus == nullptr)
       return;
@@ -238,15 +234,15 @@ struct RealTimeExecutor::Impl {
   }
 
   // One turn of the loop (the callbacks run between two epoll_wait()s) sends
-  // on the watched ipc: buses in one batch each: what an engine emits at once
-  // leaves in one sendmmsg(), written before the loop waits again.
+  // on each watched bus in one batch (Bus::hold): what an engine emits at
+  // once leaves in one system call, written before the loop waits again.
   void hold_sends() noexcept {
-    for (IpcBus* bus : ipc_buses)
+    for (Bus* bus : held)
       bus->hold();
   }
-  void release_sends() {
-    for (IpcBus* bus : ipc_buses)
-      bus->release();
+  void flush_sends() {
+    for (Bus* bus : held)
+      bus->flush();
   }
 
   void post_drain(std::uint64_t key) {
@@ -260,7 +256,7 @@ struct RealTimeExecutor::Impl {
     struct Reset {
       Impl& impl;
       ~Reset() {
-        impl.release_sends();  // also when a callback threw
+        impl.flush_sends();  // also when a callback threw
         impl.running = false;
       }
     } reset{*this};
@@ -278,7 +274,7 @@ struct RealTimeExecutor::Impl {
         return;
       arm(deadline);
 
-      release_sends();
+      flush_sends();
       const int n = ::epoll_wait(epoll.get(), events.data(), static_cast<int>(events.size()), -1);
       hold_sends();
       if (n < 0) {
@@ -344,13 +340,10 @@ void RealTimeExecutor::watch(Bus& bus, FrameHandler handler) {
   }
   auto w = std::make_shared<Impl::Watch>();
   w->bus = &bus;
-  w->ipc = dynamic_cast<IpcBus*>(&bus);
   w->fd = bus.fd();
-  if (w->ipc != nullptr) {
-    impl_->ipc_buses.push_back(w->ipc);
-    if (impl_->running)
-      w->ipc->hold();  // watched from a callback: joins this turn's batch
-  }
+  impl_->held.push_back(&bus);
+  if (impl_->running)
+    bus.hold();  // watched from a callback: joins this turn's batch
   w->handler = std::move(handler);
   const std::uint64_t key = impl_->next_watch_key++;
   if (w->fd >= 0) {
@@ -375,10 +368,8 @@ void RealTimeExecutor::unwatch(Bus& bus) {
       ::epoll_ctl(impl_->epoll.get(), EPOLL_CTL_DEL, w->second->fd, nullptr);
     if (w->second->fd < 0)
       bus.set_ready_handler({});
-    if (IpcBus* ipc = w->second->ipc; ipc != nullptr) {
-      ipc->release();  // what this turn queued goes out now: the bus may be gone next
-      std::erase(impl_->ipc_buses, ipc);
-    }
+    bus.flush();  // what this turn queued goes out now: the bus may be gone next
+    std::erase(impl_->held, &bus);
     w->second->bus = nullptr;  // a drain in progress sees this and stops
     impl_->watches.erase(w);
   }

@@ -410,6 +410,23 @@ class SimBus::Impl::Endpoint final : public Bus {
     return r;
   }
 
+  std::size_t receive_many(std::span<RxFrame> out) override {
+    const std::size_t n = std::min(out.size(), rx_.size());
+    std::copy_n(rx_.begin(), n, out.begin());
+    rx_.erase(rx_.begin(), rx_.begin() + static_cast<std::ptrdiff_t>(n));
+    return n;
+  }
+
+  // hold() / flush(): the defaults. A frame sent is already only queued, for
+  // the bus's arbitration on virtual time; there is no system call to save.
+
+  LinkState link_state() const noexcept override {
+    return bus_ != nullptr ? LinkState::Up : LinkState::Disconnected;
+  }
+  std::error_code error() const noexcept override {
+    return bus_ != nullptr ? std::error_code{} : make_error_code(BusErrc::Disconnected);
+  }
+
   void set_ready_handler(std::function<void()> handler) override {
     ready_ = std::move(handler);
     if (ready_ && !rx_.empty())

@@ -8,6 +8,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <chrono>
@@ -228,9 +229,70 @@ SocketCanBus::~SocketCanBus() {
   if (fd_ >= 0) ::close(fd_);
 }
 
+namespace {
+
+bool is_would_block(int err) { return err == EAGAIN || err == EWOULDBLOCK; }
+
+// Room for SCM_TIMESTAMPNS (or SCM_TIMESTAMP) and SO_RXQ_OVFL.
+constexpr std::size_t kControlSize =
+    CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(timeval)) + CMSG_SPACE(sizeof(std::uint32_t));
+
+struct ReceiveBuffer {
+  std::array<std::uint8_t, linux_can::kCanFdMtu> packet{};
+  alignas(cmsghdr) std::array<char, kControlSize> control{};
+  iovec iov{};
+
+  void prepare(msghdr& msg) {
+    iov = {packet.data(), packet.size()};
+    msg = {};
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = control.data();
+    msg.msg_controllen = control.size();
+  }
+};
+
+// What the control messages of one received frame say.
+struct ControlData {
+  std::optional<std::chrono::nanoseconds> stamp;
+  std::optional<std::uint32_t> kernel_drops;  // SO_RXQ_OVFL's running total
+};
+
+ControlData read_control(msghdr& msg) {
+  ControlData out;
+  for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+    if (c->cmsg_level != SOL_SOCKET) continue;
+    if (c->cmsg_type == SCM_TIMESTAMPNS) {
+      timespec ts{};
+      std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+      out.stamp = std::chrono::seconds(ts.tv_sec) + std::chrono::nanoseconds(ts.tv_nsec);
+    } else if (c->cmsg_type == SCM_TIMESTAMP) {
+      timeval tv{};
+      std::memcpy(&tv, CMSG_DATA(c), sizeof tv);
+      out.stamp = std::chrono::seconds(tv.tv_sec) + std::chrono::microseconds(tv.tv_usec);
+    } else if (c->cmsg_type == SO_RXQ_OVFL) {
+      std::uint32_t total = 0;
+      std::memcpy(&total, CMSG_DATA(c), sizeof total);
+      out.kernel_drops = total;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 std::error_code SocketCanBus::send(const Frame& frame) {
   if (!frame.valid()) return BusErrc::InvalidFrame;
   if (frame.is_fd() && !fd_enabled_) return BusErrc::FdNotSupported;
+  if (link_ == LinkState::Disconnected) {
+    ++counters_.tx_dropped;
+    return BusErrc::Disconnected;
+  }
+  if (held_) {
+    queued_size_[queued_] = static_cast<std::uint8_t>(linux_can::encode(frame, queue_[queued_]));
+    if (++queued_ == kSendBatch) write_queued();
+    return {};
+  }
 
   std::array<std::uint8_t, linux_can::kCanFdMtu> packet{};
   const std::size_t size = linux_can::encode(frame, packet);
@@ -238,11 +300,13 @@ std::error_code SocketCanBus::send(const Frame& frame) {
     const ssize_t n = ::send(fd_, packet.data(), size, MSG_DONTWAIT | MSG_NOSIGNAL);
     if (n == static_cast<ssize_t>(size)) {
       ++counters_.tx_frames;
+      note_link_up();
       return {};
     }
     const int err = n < 0 ? errno : EIO;  // a raw CAN socket sends a frame whole or not at all
     if (err == EINTR) continue;
     ++counters_.tx_dropped;
+    note_send_error(err);
     switch (err) {
       case EAGAIN:
 #if EWOULDBLOCK != EAGAIN
@@ -264,6 +328,48 @@ std::error_code SocketCanBus::send(const Frame& frame) {
   }
 }
 
+void SocketCanBus::flush() {
+  held_ = false;
+  if (queued_ > 0) write_queued();
+}
+
+void SocketCanBus::write_queued() {
+  std::array<iovec, kSendBatch> iov;
+  std::array<mmsghdr, kSendBatch> messages;
+  for (std::size_t i = 0; i < queued_; ++i) {
+    iov[i] = {queue_[i].data(), queued_size_[i]};
+    messages[i] = {};
+    messages[i].msg_hdr.msg_iov = &iov[i];
+    messages[i].msg_hdr.msg_iovlen = 1;
+  }
+  std::size_t done = 0;
+  while (done < queued_) {
+    const int n = ::sendmmsg(fd_, messages.data() + done, static_cast<unsigned>(queued_ - done),
+                             MSG_DONTWAIT | MSG_NOSIGNAL);
+    if (n > 0) {
+      done += static_cast<std::size_t>(n);
+      counters_.tx_frames += static_cast<std::uint64_t>(n);
+      note_link_up();
+      continue;
+    }
+    const int err = n < 0 ? errno : EIO;
+    if (err == EINTR) continue;
+    // A frame the kernel refuses is dropped, as send() would refuse it; the
+    // rest go on unless the queue is full or the interface is gone, where
+    // each of them would be refused too. An EINVAL is one FD frame on an
+    // interface whose MTU was lowered since open(): skip just that one.
+    note_send_error(err);
+    if (err == EINVAL) {
+      ++counters_.tx_dropped;
+      ++done;
+      continue;
+    }
+    break;
+  }
+  counters_.tx_dropped += queued_ - done;
+  queued_ = 0;
+}
+
 void SocketCanBus::note_kernel_drops(std::uint32_t total) {
   // SO_RXQ_OVFL reports the socket's running total as a wrapping 32-bit count.
   const std::uint32_t fresh = total - kernel_drops_;
@@ -277,62 +383,113 @@ void SocketCanBus::note_kernel_drops(std::uint32_t total) {
   }
 }
 
+void SocketCanBus::note_receive_error(int err) {
+  if (options_.logger) {
+    // ENETDOWN when the interface went down, ENODEV when it was removed.
+    options_.logger->warn("{}: receive failed: {}", interface_, errno_text(err));
+  }
+  note_send_error(err);
+}
+
+void SocketCanBus::note_send_error(int err) {
+  if (link_ == LinkState::Disconnected) return;
+  if (err == ENODEV || err == ENXIO) {
+    // The interface was removed: the kernel unbinds the socket (raw.c,
+    // NETDEV_UNREGISTER), nothing arrives on it again.
+    link_ = LinkState::Disconnected;
+    link_error_ = make_error_code(BusErrc::Disconnected);
+  } else if (err == ENETDOWN) {
+    link_ = LinkState::Down;
+    link_error_ = std::make_error_code(std::errc::network_down);
+  }
+}
+
+void SocketCanBus::note_link_up() noexcept {
+  if (link_ != LinkState::Down) return;
+  link_ = LinkState::Up;
+  link_error_.clear();
+}
+
+LinkState SocketCanBus::link_state() const noexcept {
+  if (link_ == LinkState::Down) {
+    ifreq ifr = interface_request(interface_);
+    if (::ioctl(fd_, SIOCGIFFLAGS, &ifr) == 0 && (ifr.ifr_flags & IFF_UP) != 0) {
+      link_ = LinkState::Up;
+      link_error_.clear();
+    }
+  }
+  return link_;
+}
+
+std::error_code SocketCanBus::error() const noexcept {
+  (void)link_state();  // a Down link that came back up has no error
+  return link_error_;
+}
+
+std::optional<RxFrame> SocketCanBus::accept(std::span<const std::uint8_t> packet,
+                                            std::optional<std::chrono::nanoseconds> stamp) {
+  auto frame = linux_can::decode(packet);
+  if (!frame) return std::nullopt;  // not a can_frame / canfd_frame: nothing a CAN_RAW socket delivers
+  if (frame->is_error()) {
+    ++counters_.error_frames;
+  } else {
+    ++counters_.rx_frames;
+  }
+  note_link_up();
+  // Every socket with timestamps on gets the kernel's stamp; the clock here is
+  // only a fallback for a kernel that gave none.
+  const auto timestamp = stamp.value_or(std::chrono::duration_cast<std::chrono::nanoseconds>(
+      std::chrono::system_clock::now().time_since_epoch()));
+  return RxFrame{*frame, timestamp};
+}
+
 std::optional<RxFrame> SocketCanBus::receive() {
   for (;;) {
-    std::array<std::uint8_t, linux_can::kCanFdMtu> packet{};
-    // Room for SCM_TIMESTAMPNS (or SCM_TIMESTAMP) and SO_RXQ_OVFL.
-    alignas(cmsghdr) std::array<char, CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(timeval)) +
-                                          CMSG_SPACE(sizeof(std::uint32_t))>
-        control{};
-    iovec iov{packet.data(), packet.size()};
+    ReceiveBuffer buffer;
     msghdr msg{};
-    msg.msg_iov = &iov;
-    msg.msg_iovlen = 1;
-    msg.msg_control = control.data();
-    msg.msg_controllen = control.size();
-
+    buffer.prepare(msg);
     const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
     if (n < 0) {
       const int err = errno;
       if (err == EINTR) continue;
-      if (err != EAGAIN && err != EWOULDBLOCK && options_.logger) {
-        // ENETDOWN when the interface went down, ENODEV when it was removed.
-        options_.logger->warn("{}: receive failed: {}", interface_, errno_text(err));
-      }
+      if (!is_would_block(err)) note_receive_error(err);
       return std::nullopt;
     }
-
-    std::optional<std::chrono::nanoseconds> stamp;
-    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
-      if (c->cmsg_level != SOL_SOCKET) continue;
-      if (c->cmsg_type == SCM_TIMESTAMPNS) {
-        timespec ts{};
-        std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
-        stamp = std::chrono::seconds(ts.tv_sec) + std::chrono::nanoseconds(ts.tv_nsec);
-      } else if (c->cmsg_type == SCM_TIMESTAMP) {
-        timeval tv{};
-        std::memcpy(&tv, CMSG_DATA(c), sizeof tv);
-        stamp = std::chrono::seconds(tv.tv_sec) + std::chrono::microseconds(tv.tv_usec);
-      } else if (c->cmsg_type == SO_RXQ_OVFL) {
-        std::uint32_t total = 0;
-        std::memcpy(&total, CMSG_DATA(c), sizeof total);
-        note_kernel_drops(total);
-      }
+    const ControlData control = read_control(msg);
+    if (control.kernel_drops) note_kernel_drops(*control.kernel_drops);
+    if (auto rx = accept(std::span<const std::uint8_t>(buffer.packet.data(), static_cast<std::size_t>(n)),
+                         control.stamp)) {
+      return rx;
     }
-
-    auto frame = linux_can::decode(std::span<const std::uint8_t>(packet.data(), static_cast<std::size_t>(n)));
-    if (!frame) continue;  // not a can_frame / canfd_frame: nothing a CAN_RAW socket delivers
-    if (frame->is_error()) {
-      ++counters_.error_frames;
-    } else {
-      ++counters_.rx_frames;
-    }
-    // Every socket with timestamps on gets the kernel's stamp; the clock here is
-    // only a fallback for a kernel that gave none.
-    const auto timestamp = stamp.value_or(std::chrono::duration_cast<std::chrono::nanoseconds>(
-        std::chrono::system_clock::now().time_since_epoch()));
-    return RxFrame{*frame, timestamp};
   }
+}
+
+std::size_t SocketCanBus::receive_many(std::span<RxFrame> out) {
+  std::array<ReceiveBuffer, kReceiveBatch> buffers;
+  std::array<mmsghdr, kReceiveBatch> messages{};
+  std::size_t written = 0;
+  while (written < out.size()) {
+    const std::size_t want = std::min(out.size() - written, kReceiveBatch);
+    for (std::size_t i = 0; i < want; ++i) {
+      messages[i] = {};
+      buffers[i].prepare(messages[i].msg_hdr);
+    }
+    const int n = ::recvmmsg(fd_, messages.data(), static_cast<unsigned>(want), MSG_DONTWAIT, nullptr);
+    if (n < 0) {
+      const int err = errno;
+      if (err == EINTR) continue;
+      if (!is_would_block(err)) note_receive_error(err);
+      break;
+    }
+    for (std::size_t i = 0; i < static_cast<std::size_t>(n); ++i) {
+      const ControlData control = read_control(messages[i].msg_hdr);
+      if (control.kernel_drops) note_kernel_drops(*control.kernel_drops);
+      const std::span<const std::uint8_t> packet(buffers[i].packet.data(), messages[i].msg_len);
+      if (auto rx = accept(packet, control.stamp)) out[written++] = *rx;
+    }
+    if (static_cast<std::size_t>(n) < want) break;  // the socket is empty
+  }
+  return written;
 }
 
 std::error_code SocketCanBus::set_filters(std::span<const Filter> filters) {

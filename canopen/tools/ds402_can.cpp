@@ -34,7 +34,6 @@
 #include "canopen/candump_format.hpp"
 #include "canopen/canopen_decode.hpp"
 #include "canopen/cansend_syntax.hpp"
-#include "canopen/ipc_bus.hpp"
 #include "canopen/ipc_hub.hpp"
 #include "canopen/pcap_writer.hpp"
 #include "canopen/realtime_executor.hpp"
@@ -165,12 +164,14 @@ int run_dump(const DumpOptions& o) {
     });
   };
 
-  // The ipc: hub going away ends the dump with a bus error rather than silence.
-  auto* ipc = dynamic_cast<IpcBus*>(bus.get());
+  // The bus going away (the ipc: hub, a removed SocketCAN interface) ends the
+  // dump with a bus error rather than silence.
   std::function<void()> check_hub = [&] {
-    if (ipc != nullptr && ipc->error()) {
-      error(fmt::format("{}: {} (the hub went away); start it again with `ds402-can hub {}`", o.uri,
-                        ipc->error().message(), o.uri));
+    if (bus->link_state() == LinkState::Disconnected) {
+      const bool ipc = BusUri::parse(o.uri).kind == BusUri::Kind::Ipc;
+      error(fmt::format("{}: {} ({})", o.uri, bus->error().message(),
+                        ipc ? fmt::format("the hub went away; start it again with `ds402-can hub {}`", o.uri)
+                            : std::string("the interface was removed; create it again and restart the dump")));
       result = kBusError;
       executor.stop();
       return;

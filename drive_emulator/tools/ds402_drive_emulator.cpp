@@ -47,7 +47,6 @@
 
 #include "canopen/bus_uri.hpp"
 #include "canopen/eds.hpp"
-#include "canopen/ipc_bus.hpp"
 #include "canopen/ipc_hub.hpp"
 #include "canopen/realtime_executor.hpp"
 #include "canopen/socketcan_bus.hpp"
@@ -234,15 +233,20 @@ int run(const Options& o) {
     if (const int code = write_eds_file(*robot, o.write_eds); code != kOk) return code;
   }
 
-  // A hub run by another process going away ends the emulator with a bus error.
+  // The bus going away for good (a hub run by another process, a removed
+  // SocketCAN interface) ends the emulator with a bus error.
   int result = kOk;
   std::function<void()> check_bus = [&] {
     for (const auto& drive : robot->drives()) {
-      const auto* ipc = dynamic_cast<const canopen::IpcBus*>(&drive->bus());
-      if (ipc != nullptr && ipc->error()) {
-        error(fmt::format("{}: {} (the hub went away); start one with `ds402-can hub {}` or let the emulator "
-                          "serve it, then start the emulator again",
-                          uri.display(), ipc->error().message(), uri.display()));
+      const canopen::Bus& bus = drive->bus();
+      if (bus.link_state() == canopen::LinkState::Disconnected) {
+        const std::string advice =
+            uri.kind == canopen::BusUri::Kind::Ipc
+                ? fmt::format("the hub went away; start one with `ds402-can hub {}` or let the emulator serve it",
+                              uri.display())
+                : std::string("the interface was removed; create it again");
+        error(fmt::format("{}: {} ({}), then start the emulator again", uri.display(), bus.error().message(),
+                          advice));
         result = kBusError;
         executor.stop();
         return;

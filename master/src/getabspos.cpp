@@ -35,7 +35,6 @@
 #include <vector>
 
 #include "canopen/bus_uri.hpp"
-#include "canopen/ipc_bus.hpp"
 #include "canopen/realtime_executor.hpp"
 #include "canopen/service_driver.hpp"
 #include "cia402/robot_config.hpp"
@@ -187,11 +186,11 @@ class Listener {
     return true;
   }
 
-  // The hub's hang-up shows only in IpcBus::error(); look at it every 100 ms.
+  // A bus gone for good (the ipc: hub hung up, the interface was removed)
+  // shows in Bus::link_state(); look at it every 100 ms.
   void schedule_bus_check() {
     executor_->schedule_after(100ms, [this] {
-      if (const auto* ipc = dynamic_cast<const canopen::IpcBus*>(bus_.get());
-          ipc != nullptr && ipc->error()) {
+      if (bus_->link_state() == canopen::LinkState::Disconnected) {
         {
           const std::lock_guard lock(mutex_);
           bus_down_ = true;

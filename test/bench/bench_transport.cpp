@@ -138,11 +138,11 @@ void bm_sim_frames(benchmark::State& state) {
 
 // ---- ipc: ---------------------------------------------------------------------
 
-// batched 1: each talker's burst goes out in one sendmmsg (IpcBus::hold /
-// release), as the RealTimeExecutor sends what an engine emits in one turn;
+// batched 1: each talker's burst goes out in one sendmmsg (Bus::hold /
+// flush), as the RealTimeExecutor sends what an engine emits in one turn;
 // 0: one send() system call per frame.
-void hold(canopen::Bus& bus) { static_cast<canopen::IpcBus&>(bus).hold(); }
-void release(canopen::Bus& bus) { static_cast<canopen::IpcBus&>(bus).release(); }
+void hold(canopen::Bus& bus) { bus.hold(); }
+void flush(canopen::Bus& bus) { bus.flush(); }
 
 void bm_ipc_frames(benchmark::State& state) {
   const auto talker_count = static_cast<std::size_t>(state.range(0));
@@ -171,8 +171,8 @@ void bm_ipc_frames(benchmark::State& state) {
     // the thread waits in poll() and leaves the CPU to the hub.
     if (t.offered - t.heard + talker_count * kBurst <= kWindow) {
       if (batched) {
-        offer(talkers, frames, next, t, hold, release);
-        // What the socket refused at release() is counted by the bus, not returned.
+        offer(talkers, frames, next, t, hold, flush);
+        // What the socket refused at flush() is counted by the bus, not returned.
         std::uint64_t dropped = 0;
         for (const auto& talker : talkers) {
           dropped += talker->counters().tx_dropped;

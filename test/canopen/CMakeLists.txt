@@ -9,6 +9,7 @@ ds402_test(NAME test_canopen LABEL canopen
     test_canopen_decode.cpp
 
     # transports and executors
+    test_bus.cpp
     test_ipc.cpp
     test_ipc_send_batch.cpp
     test_socketcan_errors.cpp

@@ -1,5 +1,5 @@
-// Send batching on the ipc: bus (IpcBus::hold / release) and its use by the
-// RealTimeExecutor, which holds every watched ipc: bus for one turn of its
+// Send batching on the ipc: bus (Bus::hold / flush, IpcBus's sendmmsg) and its use by the
+// RealTimeExecutor, which holds every watched bus for one turn of its
 // loop. Counted, not timed: what left the client is its tx_frames counter,
 // and the order is checked on another client of the same hub.
 
@@ -82,7 +82,7 @@ void settle(IpcBus& a, IpcBus& b) {
 
 }  // namespace
 
-TEST_CASE("ipc: a held bus writes its frames at release, in order, a full batch at once", "[ipc]") {
+TEST_CASE("ipc: a held bus writes its frames at flush, in order, a full batch at once", "[ipc]") {
   Hub hub;
   hub.hub.start();
   auto a = IpcBus::connect(hub.path());
@@ -96,7 +96,7 @@ TEST_CASE("ipc: a held bus writes its frames at release, in order, a full batch 
   Frame bad;
   bad.id = 0x900;  // 12 bits: not a standard identifier
   CHECK(a->send(bad) == BusErrc::InvalidFrame);  // refused at once, also when held
-  a->release();
+  a->flush();
   CHECK(a->counters().tx_frames == count);
   CHECK(a->counters().tx_dropped == 0);
   CHECK(receive_numbers(*b, count) == zero_to(count));
@@ -106,13 +106,13 @@ TEST_CASE("ipc: a held bus writes its frames at release, in order, a full batch 
   CHECK(a->counters().tx_frames == count + 1);
 }
 
-TEST_CASE("ipc: frames a held bus cannot write at release are counted as tx_dropped", "[ipc]") {
+TEST_CASE("ipc: frames a held bus cannot write at flush are counted as tx_dropped", "[ipc]") {
   Hub hub;  // bound and listening but not serving: the packets pile up in the socket
   auto a = IpcBus::connect(hub.path());
   a->hold();
   const std::uint32_t count = 20'000;  // far beyond a socket buffer's worth of packets
   for (std::uint32_t i = 0; i < count; ++i) REQUIRE_FALSE(a->send(numbered(i)));
-  a->release();
+  a->flush();
   const BusCounters c = a->counters();
   CHECK(c.tx_dropped > 0);
   CHECK(c.tx_frames + c.tx_dropped == count);

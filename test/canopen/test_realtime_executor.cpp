@@ -3,9 +3,11 @@
 // a generous limit, and no assertion is about a duration: only about order and
 // about things happening (or not).
 
+#include <sys/eventfd.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <array>
 #include <atomic>
 #include <catch2/catch.hpp>
 #include <csignal>
@@ -278,7 +280,15 @@ TEST_CASE("RealTimeExecutor delivers a watched fd bus's frames in order", "[exec
     REQUIRE(bus.inject(Frame::make(0x11, {})));
     ex.run_for(kLimit);
     CHECK(after == std::vector<std::uint32_t>{0x10});
-    CHECK(bus.receive()->frame.id == 0x11);  // left in the bus, not lost
+    // 0x11 came in the same receive_many() batch as 0x10: it is discarded
+    // with the watch, as closing the bus would. What arrives after the
+    // unwatch stays in the bus: the executor reads it no more.
+    REQUIRE(bus.inject(Frame::make(0x12, {})));
+    ex.schedule_after(2ms, [&] { ex.stop(); });
+    ex.run_for(kLimit);
+    const auto left = bus.receive();
+    REQUIRE(left.has_value());
+    CHECK(left->frame.id == 0x12);
   }
   SECTION("a hung-up peer does not keep the executor busy or stop timers") {
     bus.close_peer();
@@ -315,4 +325,122 @@ TEST_CASE("RealTimeExecutor drains an fd-less bus through its ready handler", "[
     REQUIRE(ids[i] == i);
   ex.unwatch(bus);
   CHECK_FALSE(bus.has_handler());
+}
+
+namespace {
+
+// A bus with an fd that counts the batch calls the executor makes on it:
+// receive_many() takes from a queue (its eventfd polls readable while the
+// queue has frames), send() while held queues, flush() hands over.
+class BatchCountingBus final : public Bus {
+ public:
+  BatchCountingBus() : fd_(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC)) { REQUIRE(fd_ >= 0); }
+  ~BatchCountingBus() override { ::close(fd_); }
+
+  void inject(const Frame& f) {
+    rx_.push_back(f);
+    const std::uint64_t one = 1;
+    REQUIRE(::write(fd_, &one, sizeof one) == static_cast<ssize_t>(sizeof one));
+  }
+
+  std::error_code send(const Frame& f) override {
+    (held_ ? queued_ : handed_over).push_back(f);
+    return {};
+  }
+  std::optional<RxFrame> receive() override {
+    std::array<RxFrame, 1> one{};
+    if (receive_many(one) == 0) return std::nullopt;
+    return one[0];
+  }
+  std::size_t receive_many(std::span<RxFrame> out) override {
+    ++receive_many_calls;
+    std::size_t n = 0;
+    while (n < out.size() && !rx_.empty()) {
+      out[n++] = RxFrame{rx_.front(), {}};
+      rx_.pop_front();
+    }
+    if (rx_.empty()) {
+      std::uint64_t value = 0;
+      [[maybe_unused]] const auto r = ::read(fd_, &value, sizeof value);  // not readable any more
+    }
+    return n;
+  }
+  void hold() noexcept override {
+    held_ = true;
+    ++holds;
+  }
+  void flush() override {
+    held_ = false;
+    ++flushes;
+    handed_over.insert(handed_over.end(), queued_.begin(), queued_.end());
+    queued_.clear();
+  }
+  int fd() const noexcept override { return fd_; }
+  std::error_code set_filters(std::span<const Filter>) override { return {}; }
+  bool fd_capable() const noexcept override { return false; }
+  std::string interface_name() const override { return "batch0"; }
+  BusCounters counters() const override { return {}; }
+
+  std::size_t queued() const { return queued_.size(); }
+
+  std::vector<Frame> handed_over;
+  int receive_many_calls = 0;
+  int holds = 0;
+  int flushes = 0;
+
+ private:
+  int fd_;
+  bool held_ = false;
+  std::deque<Frame> rx_;
+  std::vector<Frame> queued_;
+};
+
+}  // namespace
+
+TEST_CASE("RealTimeExecutor drains any watched bus with receive_many and holds its sends for a turn",
+          "[executor]") {
+  RealTimeExecutor ex;
+  BatchCountingBus bus;
+  std::vector<std::uint32_t> ids;
+  std::size_t queued_in_handler = 0;
+  ex.watch(bus, [&](const RxFrame& rx) {
+    ids.push_back(rx.frame.id);
+    REQUIRE_FALSE(bus.send(Frame::make(0x580 + (rx.frame.id & 0x7F), {})));  // an answer per frame
+    queued_in_handler = bus.queued();
+    if (ids.size() == 100)
+      ex.stop();
+  });
+  for (std::uint32_t i = 0; i < 100; ++i)
+    bus.inject(Frame::make(i, {}));
+  ex.run_for(kLimit);
+
+  REQUIRE(ids.size() == 100);
+  for (std::uint32_t i = 0; i < 100; ++i)
+    REQUIRE(ids[i] == i);
+  CHECK(bus.receive_many_calls == 2);  // 64 frames per wakeup, then the other 36
+  CHECK(queued_in_handler > 0);        // the handlers' answers were held ...
+  CHECK(bus.handed_over.size() == 100);  // ... and all flushed by the time run() returned
+  CHECK(bus.queued() == 0);
+  CHECK(bus.holds >= bus.flushes);
+  CHECK(bus.flushes >= 1);
+
+  SECTION("a handler that throws loses no frame of the batch") {
+    ids.clear();
+    ex.unwatch(bus);
+    bool thrown = false;
+    ex.watch(bus, [&](const RxFrame& rx) {
+      if (rx.frame.id == 3 && !thrown) {
+        thrown = true;
+        throw std::runtime_error("handler failed on frame 3");
+      }
+      ids.push_back(rx.frame.id);
+      if (ids.size() == 9)
+        ex.stop();
+    });
+    for (std::uint32_t i = 0; i < 10; ++i)
+      bus.inject(Frame::make(i, {}));
+    CHECK_THROWS_WITH(ex.run_for(kLimit), "handler failed on frame 3");
+    ex.run_for(kLimit);
+    CHECK(ids == std::vector<std::uint32_t>{0, 1, 2, 4, 5, 6, 7, 8, 9});
+  }
 }

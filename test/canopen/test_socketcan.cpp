@@ -742,6 +742,82 @@ TEST_CASE("invalid frames are refused before the kernel sees them", "[socketcan]
   REQUIRE(got.size() == 1);
 }
 
+TEST_CASE("receive_many takes a burst in order with kernel timestamps; hold/flush send it in one go", "[socketcan]") {
+  auto a = SocketCanBus::open("vcan0");
+  auto b = SocketCanBus::open("vcan0");
+  constexpr std::uint32_t kCount = 100;  // more than one recvmmsg (kReceiveBatch) and one sendmmsg (kSendBatch)
+
+  const auto before = wall_now();
+  a->hold();
+  for (std::uint32_t i = 0; i < kCount; ++i)
+    send_ok(*a, classic(0x200 + (i % 0x100), {static_cast<std::uint8_t>(i)}));
+  CHECK(a->counters().tx_frames == SocketCanBus::kSendBatch);  // held: only the full queue went
+  a->flush();
+  CHECK(a->counters().tx_frames + a->counters().tx_dropped == kCount);
+  CHECK(a->counters().tx_dropped == 0);  // 100 frames fit vcan's queue and b's socket
+
+  std::vector<RxFrame> got;
+  std::array<RxFrame, 40> batch{};
+  const auto deadline = Clock::now() + kFrameTimeout;
+  while (got.size() < kCount && Clock::now() < deadline) {
+    const std::size_t n = b->receive_many(batch);
+    got.insert(got.end(), batch.begin(), batch.begin() + static_cast<std::ptrdiff_t>(n));
+    if (n == 0) wait_readable(b->fd(), deadline);
+  }
+  REQUIRE(got.size() == kCount);
+  for (std::uint32_t i = 0; i < kCount; ++i) {
+    INFO("frame " << i);
+    CHECK(got[i].frame == classic(0x200 + (i % 0x100), {static_cast<std::uint8_t>(i)}));
+    CHECK(got[i].timestamp >= before - 1s);  // the kernel's wall-clock stamp, per frame
+    if (i > 0) CHECK(got[i].timestamp >= got[i - 1].timestamp);
+  }
+  CHECK(b->counters().rx_frames == kCount);
+  std::array<RxFrame, 4> none{};
+  CHECK(b->receive_many(none) == 0);
+  CHECK(a->link_state() == LinkState::Up);
+  CHECK_FALSE(a->error());
+}
+
+TEST_CASE("link_state follows an interface taken down and brought up again", "[socketcan][vm]") {
+  if (!inside_vcan_vm()) {
+    WARN("not run: it takes vcan1 down, so only inside the vcan VM (VCAN_VM=1, root)");
+    return;
+  }
+  auto bus = SocketCanBus::open("vcan1");
+  auto peer = SocketCanBus::open("vcan1");
+  struct Restore {
+    ~Restore() {
+      try {
+        set_link("vcan1", true);
+      } catch (...) {
+      }
+    }
+  } restore;
+  REQUIRE(bus->link_state() == LinkState::Up);
+
+  set_link("vcan1", false);
+  std::array<RxFrame, 4> batch{};
+  CHECK(bus->receive_many(batch) == 0);  // the kernel's ENETDOWN, reported once
+  CHECK(bus->link_state() == LinkState::Down);
+  CHECK(bus->error() == std::errc::network_down);
+  // A held frame the kernel refuses at flush() is counted, and says Down too.
+  CHECK(peer->send(classic(0x321, {1})) == std::errc::network_down);
+  CHECK(peer->link_state() == LinkState::Down);
+  peer->hold();
+  send_ok(*peer, classic(0x321, {2}));
+  peer->flush();
+  CHECK(peer->counters().tx_dropped == 2);
+
+  set_link("vcan1", true);
+  CHECK(bus->link_state() == LinkState::Up);  // asked of the kernel while Down
+  CHECK_FALSE(bus->error());
+  send_ok(*peer, classic(0x322, {3}));
+  auto rx = next_frame(*bus);
+  REQUIRE(rx.has_value());
+  CHECK(rx->frame == classic(0x322, {3}));
+  CHECK(peer->link_state() == LinkState::Up);
+}
+
 TEST_CASE("an interface taken down and up again, and one whose MTU is lowered to classic CAN", "[socketcan][vm]") {
   if (!inside_vcan_vm()) {
     WARN("not run: it takes vcan1 down and changes its MTU, so only inside the vcan VM (VCAN_VM=1, root)");

@@ -3,6 +3,7 @@
 // client, and the sim: in-memory bus. See DESIGN.md principle 3.
 
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -49,9 +50,28 @@ struct BusCounters {
   std::uint64_t error_frames = 0;
 };
 
+/// Whether an endpoint can carry frames, in the transports' own words (not a
+/// CAN controller's error state: that comes as error frames, CiA 301 EMCY).
+enum class LinkState {
+  Up,            ///< sending and receiving
+  Down,          ///< the interface is down (SocketCAN ENETDOWN); it carries frames again once
+                 ///< it is brought up, the endpoint stays usable
+  Disconnected,  ///< the peer went away for good (the ipc: hub hung up, the SocketCAN interface
+                 ///< was removed, the SimBus was destroyed): open a new endpoint to reattach
+};
+
+/// "up", "down", "disconnected": for logs and tools.
+const char* to_string(LinkState state) noexcept;
+
 /// A CAN bus endpoint. All calls are non-blocking and are made from one thread
 /// (the executor's). Errors are std::error_code values: errc values for
 /// system errors, BusErrc (below) for the transports' own conditions.
+///
+/// Besides one frame at a time (send(), receive()), the interface has the
+/// batch calls an executor uses to spend one system call on many frames:
+/// receive_many() and hold() / flush(). Each has a default in terms of the
+/// single-frame calls, so a transport that cannot batch still works; the
+/// link state (link_state(), error()) defaults to "up, no error".
 class Bus {
  public:
   virtual ~Bus() = default;
@@ -69,6 +89,31 @@ class Bus {
   /// Frames this endpoint sent itself are not received (no echo, as the ipc:
   /// contract and CAN_RAW_RECV_OWN_MSGS=0 define).
   virtual std::optional<RxFrame> receive() = 0;
+
+  /// Up to out.size() received frames, in order, as receive() would give them
+  /// one by one; returns how many were written to out[0..n). 0 means nothing
+  /// was waiting (frames the filters reject never end a batch early). Never
+  /// blocks. Default: receive() until it is empty or out is full.
+  virtual std::size_t receive_many(std::span<RxFrame> out);
+
+  /// Send batching. After hold(), send() may queue valid frames instead of
+  /// handing each to the transport; flush() hands over what is queued, in
+  /// order, and ends the hold. A frame the transport refuses at flush() is
+  /// counted in tx_dropped, as send() would have refused it; send() while
+  /// held still refuses at once what it can tell without the transport
+  /// (InvalidFrame, FdNotSupported, Disconnected). A transport may flush on
+  /// its own when its queue is full. The executor holds every bus it watches
+  /// for one turn of its loop, so the frames an engine emits at once (an SDO
+  /// block, the TPDOs of a SYNC) leave in one system call. Default: no
+  /// queue, send() hands over at once, flush() does nothing.
+  virtual void hold() noexcept {}
+  virtual void flush() {}
+
+  /// Whether the endpoint carries frames now. Default: always Up.
+  virtual LinkState link_state() const noexcept { return LinkState::Up; }
+  /// Why the link is not Up (BusErrc::Disconnected, std::errc::network_down,
+  /// the errno of a failed read...); empty while Up. Default: always empty.
+  virtual std::error_code error() const noexcept { return {}; }
 
   /// A file descriptor that polls readable when receive() may return a frame, or
   /// -1 when the bus is driven by its executor directly (sim:), in which case

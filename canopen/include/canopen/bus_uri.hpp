@@ -14,22 +14,9 @@
 #include <string_view>
 
 #include "canopen/bus.hpp"
+#include "canopen/sim_bus.hpp"
 
 namespace canopen {
-
-class SimBus;
-
-/// Settings of the sim: bus (also its fault injection), from the URI query.
-struct SimBusOptions {
-  std::uint32_t bitrate = 1'000'000;  ///< nominal bit rate, bit/s
-  double drop_probability = 0.0;      ///< each frame lost with this probability
-  double corrupt_probability = 0.0;   ///< each frame's data corrupted (CRC error: no receiver sees it, an error frame is counted)
-  double delay_probability = 0.0;     ///< each frame delayed by up to delay_max
-  std::chrono::microseconds delay_max{0};
-  std::uint64_t seed = 1;             ///< the fault injector's seed (runs are reproducible)
-
-  bool operator==(const SimBusOptions&) const = default;
-};
 
 struct BusUri {
   enum class Kind { SocketCan, Ipc, Sim };

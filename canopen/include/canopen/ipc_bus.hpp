@@ -37,29 +37,26 @@ class IpcBus final : public Bus {
   /// queued instead and only InvalidFrame and Disconnected are returned.
   std::error_code send(const Frame& frame) override;
 
-  /// Send batching, for the executor that runs this bus's engines (the
-  /// RealTimeExecutor holds every ipc: bus it watches for one turn of its
-  /// loop, the callbacks between two waits): until release(), send() queues the
-  /// frames, and release() writes them with one sendmmsg() per kSendBatch, in
-  /// order. A burst an engine emits at once (an SDO block, a SYNC's TPDOs)
-  /// then reaches the hub, and through it the other clients, as one batch
-  /// rather than one wakeup per frame. Frames the socket refuses at release()
-  /// are counted in tx_dropped, as send() would have refused them. A full
-  /// queue (kSendBatch frames) is written at once, still held.
-  void hold() noexcept { held_ = true; }
-  void release();
+  /// Send batching (Bus::hold): until flush(), send() queues the frames, and
+  /// flush() writes them with one sendmmsg() per kSendBatch, in order. A burst
+  /// an engine emits at once (an SDO block, a SYNC's TPDOs) then reaches the
+  /// hub, and through it the other clients, as one batch rather than one
+  /// wakeup per frame. Frames the socket refuses at flush() (the hub is
+  /// behind) are counted in tx_dropped. A full queue (kSendBatch frames) is
+  /// written at once, still held.
+  void hold() noexcept override { held_ = true; }
+  void flush() override;
   static constexpr std::size_t kSendBatch = 64;
 
   /// The next frame that passes the filters, timestamped with CLOCK_REALTIME
   /// at the moment it was read. nullopt when none is waiting, or when the hub
-  /// has gone: then error() is BusErrc::Disconnected and fd() stays readable
+  /// has gone: then link_state() is Disconnected and fd() stays readable
   /// (hang-up) until this object is destroyed; connect anew to reattach.
   std::optional<RxFrame> receive() override;
 
-  /// Up to out.size() frames in one system call (recvmmsg), in order, all with
-  /// the same receive time. Returns how many were written to `out`; 0 means
-  /// nothing was waiting (frames the filters reject never end a batch early).
-  std::size_t receive_many(std::span<RxFrame> out);
+  /// Up to out.size() frames with one recvmmsg() per 32, in order, all of one
+  /// call with the same receive time.
+  std::size_t receive_many(std::span<RxFrame> out) override;
 
   int fd() const noexcept override { return fd_; }
   std::error_code set_filters(std::span<const Filter> filters) override;
@@ -75,9 +72,14 @@ class IpcBus final : public Bus {
 
   BusCounters counters() const override { return counters_; }
 
+  /// Up while connected; Disconnected once the hub hung up or a read failed.
+  /// Sticky: a new connect() is the way back.
+  LinkState link_state() const noexcept override {
+    return error_ ? LinkState::Disconnected : LinkState::Up;
+  }
   /// Empty while connected; BusErrc::Disconnected once the hub hung up, or the
-  /// errno of a failed read. Sticky: a new connect() is the way back.
-  std::error_code error() const noexcept { return error_; }
+  /// errno of a failed read.
+  std::error_code error() const noexcept override { return error_; }
 
   const std::string& socket_path() const noexcept { return path_; }
 

@@ -30,12 +30,15 @@ class RealTimeExecutor final : public Executor {
   TimerId schedule_at(TimePoint when, Callback cb) override;
   bool cancel(TimerId id) override;
   void post(Callback cb) override;  ///< thread-safe
-  /// Registers bus.fd() with epoll (level-triggered) and drains receive() when
-  /// it polls readable. An ipc: bus (IpcBus) is drained with receive_many()
-  /// and held (IpcBus::hold) for each turn of the loop: what the callbacks of
-  /// one turn send on it leaves in order, batched, before the loop waits
-  /// again or run() returns. A bus without an fd (fd() == -1) is drained through
-  /// Bus::set_ready_handler instead. Throws std::system_error if epoll refuses
+  /// Registers bus.fd() with epoll (level-triggered) and drains it with
+  /// Bus::receive_many() (up to 64 frames per wakeup) when it polls readable.
+  /// The bus is held (Bus::hold) for each turn of the loop: what the callbacks
+  /// of one turn send on it leaves in order, batched, at Bus::flush() before
+  /// the loop waits again or run() returns. A bus without an fd (fd() == -1)
+  /// is drained through Bus::set_ready_handler instead. A handler that
+  /// unwatches its bus gets no more frames: those of the same receive_many()
+  /// batch not yet delivered are discarded, as closing the bus would; a
+  /// handler that throws loses none (the rest of the batch comes next turn). Throws std::system_error if epoll refuses
   /// the fd, std::invalid_argument if the bus is already watched.
   void watch(Bus& bus, FrameHandler handler) override;
   void unwatch(Bus& bus) override;

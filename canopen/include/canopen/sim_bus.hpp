@@ -50,16 +50,28 @@
 // kRxQueueDepth received frames not yet taken by receive() (more are counted
 // as rx_dropped), so an endpoint nobody reads cannot grow without bound.
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
 
 #include "canopen/bus.hpp"
-#include "canopen/bus_uri.hpp"
 #include "canopen/can_bit_stream.hpp"
 #include "canopen/sim_executor.hpp"
 
 namespace canopen {
+
+/// Settings of the sim: bus (also its fault injection), from the URI query.
+struct SimBusOptions {
+  std::uint32_t bitrate = 1'000'000;  ///< nominal bit rate, bit/s
+  double drop_probability = 0.0;      ///< each frame lost with this probability
+  double corrupt_probability = 0.0;   ///< each frame's data corrupted (CRC error: no receiver sees it, an error frame is counted)
+  double delay_probability = 0.0;     ///< each frame delayed by up to delay_max
+  std::chrono::microseconds delay_max{0};
+  std::uint64_t seed = 1;             ///< the fault injector's seed (runs are reproducible)
+
+  bool operator==(const SimBusOptions&) const = default;
+};
 
 struct SimBusStats {
   std::uint64_t frames = 0;     ///< frames that completed transmission (dropped ones included)

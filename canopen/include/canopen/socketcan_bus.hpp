@@ -20,6 +20,10 @@
 // frame send() could not hand to the kernel. rx_filtered stays 0: the kernel
 // applies the filters and does not tell how many frames they rejected.
 
+#include <array>
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -76,6 +80,27 @@ class SocketCanBus final : public Bus {
   /// and receives again once the interface is back up.
   std::optional<RxFrame> receive() override;
 
+  /// Up to out.size() frames with one recvmmsg() per kReceiveBatch, each with
+  /// its own kernel timestamp; receive errors as receive().
+  std::size_t receive_many(std::span<RxFrame> out) override;
+  static constexpr std::size_t kReceiveBatch = 32;
+
+  /// Send batching (Bus::hold): until flush(), send() checks and queues the
+  /// frames; flush() writes them with one sendmmsg() per kSendBatch, in order.
+  /// What the kernel refuses there (a full queue: ENOBUFS, EAGAIN; the
+  /// interface down) is counted in tx_dropped; a down or removed interface
+  /// also shows in link_state(). A full queue is written at once, still held.
+  void hold() noexcept override { held_ = true; }
+  void flush() override;
+  static constexpr std::size_t kSendBatch = 64;
+
+  /// Up; Down after a read or write failed with ENETDOWN, until the interface
+  /// is up again (asked of the kernel, SIOCGIFFLAGS, while Down) or a frame
+  /// goes through; Disconnected, for good, once the interface was removed
+  /// (ENODEV: the kernel unbinds the socket). error() says which errno.
+  LinkState link_state() const noexcept override;
+  std::error_code error() const noexcept override;
+
   int fd() const noexcept override { return fd_; }
 
   /// CAN_RAW_FILTER; an empty list installs the pass-all filter {0, 0} (the
@@ -90,6 +115,15 @@ class SocketCanBus final : public Bus {
  private:
   SocketCanBus(int fd, std::string interface, bool fd_enabled, Options options);
   void note_kernel_drops(std::uint32_t total);
+  /// One received packet and its kernel timestamp as a frame (nullopt: not one).
+  std::optional<RxFrame> accept(std::span<const std::uint8_t> packet,
+                                std::optional<std::chrono::nanoseconds> stamp);
+  /// A failed read: logged, and the link state it implies.
+  void note_receive_error(int err);
+  /// The errno of a failed write, as the link state it implies.
+  void note_send_error(int err);
+  void note_link_up() noexcept;
+  void write_queued();
 
   int fd_ = -1;
   std::string interface_;
@@ -97,6 +131,13 @@ class SocketCanBus final : public Bus {
   Options options_;
   BusCounters counters_;
   std::uint32_t kernel_drops_ = 0;  ///< last SO_RXQ_OVFL value (the kernel's running total, wraps)
+  // link_state() refreshes a Down state from the kernel, hence mutable.
+  mutable LinkState link_ = LinkState::Up;
+  mutable std::error_code link_error_;
+  bool held_ = false;
+  std::size_t queued_ = 0;
+  std::array<std::array<std::uint8_t, 72>, kSendBatch> queue_{};  // struct canfd_frame each
+  std::array<std::uint8_t, kSendBatch> queued_size_{};
 };
 
 }  // namespace canopen
