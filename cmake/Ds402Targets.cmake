@@ -11,10 +11,12 @@ function(ds402_warnings target)
       -Wnull-dereference -Wimplicit-fallthrough>)
 endfunction()
 
-# ds402_library(NAME <target> [SHARED]) — a library with include/ as its public
-# headers, aliased as ds402::<target>, exported with the package.
+# ds402_library(NAME <target> [SHARED] [NO_HEADERS]) — a library with include/
+# as its public headers, aliased as ds402::<target>, exported with the package.
+# NO_HEADERS: another library of the same folder shares that include/ and
+# installs it (canopen's three layers).
 function(ds402_library)
-  cmake_parse_arguments(arg "SHARED" "NAME" "" ${ARGN})
+  cmake_parse_arguments(arg "SHARED;NO_HEADERS" "NAME" "" ${ARGN})
   if(arg_SHARED)
     add_library(${arg_NAME} SHARED)
   else()
@@ -31,7 +33,9 @@ function(ds402_library)
       LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
       ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
       RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-    install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+    if(NOT arg_NO_HEADERS)
+      install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+    endif()
   endif()
 endfunction()
 

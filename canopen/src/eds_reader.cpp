@@ -7,11 +7,9 @@
 #include <algorithm>
 #include <cctype>
 #include <charconv>
-#include <fstream>
 #include <limits>
 #include <map>
 #include <set>
-#include <sstream>
 
 #include "canopen/eds.hpp"
 #include "canopen/frame.hpp"
@@ -837,18 +835,6 @@ Eds parse_eds(std::string_view text, std::optional<std::uint8_t> node_id, std::s
     throw EdsError(source, 0, fmt::format("node-ID {} is not 1..127", *node_id));
   }
   return Reader(text, node_id, std::move(source)).run();
-}
-
-Eds read_eds_file(const std::filesystem::path& path, std::optional<std::uint8_t> node_id) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in)
-    throw EdsError(path.string(), 0,
-                   "cannot open the file for reading; check the path and permissions");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad())
-    throw EdsError(path.string(), 0, "reading the file failed");
-  return parse_eds(text.str(), node_id, path.filename().string());
 }
 
 void build_dictionary(const Eds& eds, ObjectDictionary& dict) {

@@ -51,3 +51,13 @@ target_include_directories(test_socketcan PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..
 ds402_warnings(test_socketcan)
 add_test(NAME "socketcan: vcan0 tests" COMMAND test_socketcan)
 set_tests_properties("socketcan: vcan0 tests" PROPERTIES SKIP_RETURN_CODE 77 LABELS socketcan)
+
+# The protocol core links no I/O: its object files need no socket, file,
+# clock or thread symbol (check_no_io_symbols.cmake; canopen_io is the
+# control that does need them).
+add_test(NAME "canopen: the protocol core (canopen_core) needs no socket, file, clock or thread symbol"
+  COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
+    -DLIBRARY=$<TARGET_FILE:canopen_core> -DCONTROL=$<TARGET_FILE:canopen_io>
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_io_symbols.cmake)
+set_tests_properties("canopen: the protocol core (canopen_core) needs no socket, file, clock or thread symbol"
+  PROPERTIES LABELS canopen)

@@ -177,6 +177,7 @@ struct Eds {
 Eds parse_eds(std::string_view text, std::optional<std::uint8_t> node_id,
               std::string source = "EDS");
 /// parse_eds on a file's contents; EdsError (line 0) if the file cannot be read.
+/// (In canopen_io: the protocol core reads no file.)
 Eds read_eds_file(const std::filesystem::path& path, std::optional<std::uint8_t> node_id);
 
 /// Adds the objects of `eds` to `dict` (usually an empty one), then writes
