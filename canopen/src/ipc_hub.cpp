@@ -1,6 +1,7 @@
 #include "canopen/ipc_hub.hpp"
 
 #include <poll.h>
+#include <sched.h>
 #include <sys/epoll.h>
 #include <sys/eventfd.h>
 #include <sys/socket.h>
@@ -296,9 +297,16 @@ IpcHub::Impl::~Impl() {
 
 void IpcHub::Impl::serve() {
   std::array<epoll_event, kMaxEvents> events{};
+  // Busy polling (Options::busy_poll): until this time the hub looks for
+  // packets without sleeping. A frame's answer usually comes within tens of
+  // microseconds (an SDO server's response, a client's next request); caught
+  // here, it is forwarded without the hub's thread being woken, which on a
+  // VM costs more than the forwarding itself.
+  SteadyClock::time_point poll_until{};
   while (!stop_requested.load(std::memory_order_acquire)) {
-    int timeout;
-    {
+    const bool polling = SteadyClock::now() < poll_until;
+    int timeout = 0;
+    if (!polling) {
       std::lock_guard lock(mutex);
       timeout = next_timeout_ms();
     }
@@ -308,9 +316,17 @@ void IpcHub::Impl::serve() {
       log->error("ipc: hub stops: epoll_wait failed: {}", errno_text(errno));
       return;
     }
+    if (n == 0 && polling) {
+      // Nothing yet: let a thread that has work (the one whose answer this
+      // waits for, on a machine with few cores) run first, then look again.
+      ::sched_yield();
+      continue;
+    }
     std::lock_guard lock(mutex);
     now = SteadyClock::now();
+    const std::uint64_t frames_before = frames;
     for (int i = 0; i < n; ++i) handle(events[static_cast<std::size_t>(i)]);
+    if (frames != frames_before && options.busy_poll.count() > 0) poll_until = now + options.busy_poll;
     // Writing after every read of the round lets each sendmmsg carry what the
     // whole round queued for that client.
     for (auto& c : clients) {

@@ -13,6 +13,7 @@
 #include <benchmark/benchmark.h>
 #include <pthread.h>
 #include <sched.h>
+#include <sys/resource.h>
 #include <stdlib.h>
 #include <time.h>
 
@@ -124,21 +125,29 @@ inline void report_against_limit(benchmark::State& state, const std::string& nam
 /// server's, the client's) over the measured part of a benchmark. On a loaded
 /// machine the wall-clock rate says what the machine gave; per_cpu_s (items
 /// per CPU-second of the process) says what the code costs, and cpus_used
-/// (CPU / wall) how much of the 2 cores the process got.
+/// (CPU / wall) how much of the 2 cores the process got. sleeps_per_item is
+/// where the rest of the wall time goes: the voluntary context switches of
+/// all the process's threads (getrusage ru_nvcsw: a thread that found nothing
+/// to do and slept in epoll_wait until a frame woke it) per item.
 class CpuMeter {
  public:
   void start() {
     cpu0_ = process_cpu();
+    sleeps0_ = process_sleeps();
     wall0_ = std::chrono::steady_clock::now();
   }
   void stop() {
     cpu_ += process_cpu() - cpu0_;
+    sleeps_ += process_sleeps() - sleeps0_;
     wall_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();
   }
   void report(benchmark::State& state, double items) const {
     if (cpu_ > 0.0 && wall_ > 0.0) {
       state.counters["per_cpu_s"] = items / cpu_;
       state.counters["cpus_used"] = cpu_ / wall_;
+    }
+    if (items > 0.0) {
+      state.counters["sleeps_per_item"] = static_cast<double>(sleeps_) / items;
     }
   }
 
@@ -148,8 +157,15 @@ class CpuMeter {
     ::clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
   }
+  static long process_sleeps() {
+    rusage usage{};
+    ::getrusage(RUSAGE_SELF, &usage);
+    return usage.ru_nvcsw;
+  }
   double cpu0_ = 0.0;
   double cpu_ = 0.0;
+  long sleeps0_ = 0;
+  long sleeps_ = 0;
   double wall_ = 0.0;
   std::chrono::steady_clock::time_point wall0_{};
 };
@@ -191,11 +207,14 @@ inline bool set_realtime_priority(int priority) {
 
 /// A hub serving on its own thread in a private folder; with rt_priority > 0
 /// that thread asks for SCHED_FIFO at that priority (rt_granted() says
-/// whether it got it).
+/// whether it got it). busy_poll: IpcHub::Options::busy_poll (the hub's
+/// default unless given; 0 makes the hub sleep whenever nothing waits).
 class PrivateHub {
  public:
-  explicit PrivateHub(std::size_t queue_limit = 4096, int rt_priority = 0)
-      : hub(canopen::IpcHub::Options{.socket_path = dir.file("bench.sock"), .queue_limit = queue_limit},
+  explicit PrivateHub(std::size_t queue_limit = 4096, int rt_priority = 0,
+                      std::chrono::microseconds busy_poll = canopen::IpcHub::Options{}.busy_poll)
+      : hub(canopen::IpcHub::Options{.socket_path = dir.file("bench.sock"), .queue_limit = queue_limit,
+                                     .busy_poll = busy_poll},
             nullptr) {
     if (rt_priority <= 0) {
       hub.start();
@@ -237,7 +256,7 @@ class PrivateHub {
 /// `setup` has run, and rethrows what it (or the connect) threw.
 class IpcServiceThread {
  public:
-  using Setup = std::function<std::shared_ptr<void>(canopen::IpcBus& bus, canopen::RealTimeExecutor& executor)>;
+  using Setup = std::function<std::shared_ptr<void>(canopen::Bus& bus, canopen::RealTimeExecutor& executor)>;
 
   IpcServiceThread(const std::string& hub_path, Setup setup) {
     std::promise<void> ready;
@@ -245,7 +264,7 @@ class IpcServiceThread {
     thread_ = std::thread([this, &ready, hub_path, setup = std::move(setup)] {
       bool announced = false;
       try {
-        const std::unique_ptr<canopen::IpcBus> bus = canopen::IpcBus::connect(hub_path);
+        const std::unique_ptr<canopen::Bus> bus = canopen::IpcBus::connect(hub_path);
         const std::shared_ptr<void> served = setup(*bus, executor_);
         ready.set_value();  // `ready` is not touched after this
         announced = true;

@@ -12,6 +12,20 @@
 //
 // Targets over ipc: (benchmarks issue): >= 50,000 expedited round trips/s,
 // >= 5 MB/s block transfer.
+//
+// Where an ipc: round trip's time goes. It makes four hops: client -> hub ->
+// server -> hub -> client, each one thread reading with one recvmmsg() and
+// writing with one sendmmsg() (the executor's receive_many / hold-flush, the
+// hub's batches): CPU per round trip is 1 / per_cpu_s, all threads together.
+// The rest of the wall time is the threads waking: sleeps_per_item counts
+// the voluntary context switches per item, i.e. a thread that found nothing
+// to do, slept in epoll_wait and was woken by the next frame (about 3 per
+// round trip with the hub sleeping: the client, the server and the hub at
+// least once). On a VM a wakeup costs more than the hop's system calls; with
+// the hub busy-polling (the *_hub_polls rows, IpcHub::Options::busy_poll)
+// it catches the answers without sleeping, at the price of CPU. cpus_used
+// says how much of the machine the process got: on a loaded machine the
+// wall-clock rate is mostly the scheduler's.
 
 #include <benchmark/benchmark.h>
 
@@ -230,15 +244,20 @@ struct IpcServer {
   std::unique_ptr<canopen::ServiceDriver> driver;  // last: it goes first
 };
 
-std::shared_ptr<void> serve_sdo(canopen::IpcBus& bus, canopen::RealTimeExecutor& executor) {
+std::shared_ptr<void> serve_sdo(canopen::Bus& bus, canopen::RealTimeExecutor& executor) {
   auto served = std::make_shared<IpcServer>();
   served->driver = std::make_unique<canopen::ServiceDriver>(executor, bus, nullptr);
   served->driver->add(served->server);
   return served;
 }
 
-void bm_sdo_ipc(benchmark::State& state, Transfer t) {
-  bench::PrivateHub hub;
+/// hub_busy_poll true: the same with the hub busy-polling kHubBusyPoll after
+/// each frame (IpcHub::Options::busy_poll, off by default), measured in the
+/// same run: sleeps_per_item shows the wakeups it saves, per_cpu_s what it costs.
+constexpr std::chrono::microseconds kHubBusyPoll{50};
+
+void bm_sdo_ipc(benchmark::State& state, Transfer t, bool hub_busy_poll) {
+  bench::PrivateHub hub(4096, 0, hub_busy_poll ? kHubBusyPoll : std::chrono::microseconds{0});
   bench::IpcServiceThread server(hub.path(), serve_sdo);
   // The client, on the benchmark's thread.
   canopen::RealTimeExecutor executor;
@@ -272,6 +291,9 @@ void bm_sdo_ipc(benchmark::State& state, Transfer t) {
   }
   meter.stop();
   report(state, t, ok, tried, meter);
+  if (hub_busy_poll) {
+    return;  // the alternative, not the default the target is for
+  }
   if (expedited(t)) {
     state.counters["target_rate"] = kExpeditedTarget;
   } else if (block(t)) {
@@ -288,9 +310,12 @@ BENCHMARK_CAPTURE(bm_sdo_sim, segmented_download_4KiB_bytes, Transfer::Segmented
 BENCHMARK_CAPTURE(bm_sdo_sim, block_upload_64KiB_bytes, Transfer::BlockUpload)->UseRealTime();
 BENCHMARK_CAPTURE(bm_sdo_sim, block_download_64KiB_bytes, Transfer::BlockDownload)->UseRealTime();
 
-BENCHMARK_CAPTURE(bm_sdo_ipc, expedited_upload_round_trips, Transfer::ExpeditedUpload)->UseRealTime();
-BENCHMARK_CAPTURE(bm_sdo_ipc, expedited_download_round_trips, Transfer::ExpeditedDownload)->UseRealTime();
-BENCHMARK_CAPTURE(bm_sdo_ipc, segmented_upload_4KiB_bytes, Transfer::SegmentedUpload)->UseRealTime();
-BENCHMARK_CAPTURE(bm_sdo_ipc, segmented_download_4KiB_bytes, Transfer::SegmentedDownload)->UseRealTime();
-BENCHMARK_CAPTURE(bm_sdo_ipc, block_upload_64KiB_bytes, Transfer::BlockUpload)->UseRealTime();
-BENCHMARK_CAPTURE(bm_sdo_ipc, block_download_64KiB_bytes, Transfer::BlockDownload)->UseRealTime();
+BENCHMARK_CAPTURE(bm_sdo_ipc, expedited_upload_round_trips, Transfer::ExpeditedUpload, false)->UseRealTime();
+BENCHMARK_CAPTURE(bm_sdo_ipc, expedited_download_round_trips, Transfer::ExpeditedDownload, false)->UseRealTime();
+BENCHMARK_CAPTURE(bm_sdo_ipc, segmented_upload_4KiB_bytes, Transfer::SegmentedUpload, false)->UseRealTime();
+BENCHMARK_CAPTURE(bm_sdo_ipc, segmented_download_4KiB_bytes, Transfer::SegmentedDownload, false)->UseRealTime();
+BENCHMARK_CAPTURE(bm_sdo_ipc, block_upload_64KiB_bytes, Transfer::BlockUpload, false)->UseRealTime();
+BENCHMARK_CAPTURE(bm_sdo_ipc, block_download_64KiB_bytes, Transfer::BlockDownload, false)->UseRealTime();
+// The hub busy-polling 50 us after each frame (off by default).
+BENCHMARK_CAPTURE(bm_sdo_ipc, expedited_upload_round_trips_hub_polls, Transfer::ExpeditedUpload, true)->UseRealTime();
+BENCHMARK_CAPTURE(bm_sdo_ipc, block_upload_64KiB_bytes_hub_polls, Transfer::BlockUpload, true)->UseRealTime();

@@ -101,7 +101,7 @@ struct IpcProducer {
 };
 
 bench::IpcServiceThread::Setup produce_sync(std::vector<TimePoint>& sent, int rt_priority, bool& rt_granted) {
-  return [&sent, rt_priority, &rt_granted](canopen::IpcBus& bus, canopen::RealTimeExecutor& executor) {
+  return [&sent, rt_priority, &rt_granted](canopen::Bus& bus, canopen::RealTimeExecutor& executor) {
     rt_granted = rt_priority > 0 && bench::set_realtime_priority(rt_priority);
     auto served = std::make_shared<IpcProducer>();
     served->producer.on_sync([&sent](const canopen::SyncEvent& sync) { sent.push_back(sync.time); });

@@ -19,6 +19,7 @@
 // therefore sees a subsequence of the bus order: all of it minus its own
 // frames and minus what its full queue dropped.
 
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -52,6 +53,16 @@ class IpcHub {
     std::string socket_path;         ///< e.g. ipc_directory() + "/ds402.sock"
     std::size_t queue_limit = 4096;  ///< frames queued per client before it drops (1 .. 1Mi)
     unsigned mode = 0600;            ///< socket file permissions
+    /// After a round of events that carried frames, the hub keeps polling its
+    /// sockets without sleeping for this long (yielding the CPU between
+    /// polls), so that an answer arriving within it is forwarded without a
+    /// thread wakeup: up to two wakeups less per SDO round trip. Costs up to
+    /// this much CPU time per burst of traffic (2.5 % of a core at a 2 ms
+    /// SYNC cycle with 50 us), and on a machine whose cores are all busy the
+    /// polling competes with the threads it waits for. Off (0) by default:
+    /// the hub sleeps whenever nothing is waiting. test/bench/bench_sdo.cpp
+    /// measures both.
+    std::chrono::microseconds busy_poll{0};
   };
 
   /// Binds and listens. Creates the socket's folder (mode 0700) when missing.
