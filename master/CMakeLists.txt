@@ -11,6 +11,8 @@ target_sources(master PRIVATE
   src/bring_up.cpp
   src/homing.cpp
   src/probe_homing.cpp
+  src/motion.cpp
+  src/motion_cyclic.cpp
 )
 
 # PLCopen homing function blocks (Part 1 MC_Home, Part 5 procedures): plcopen/README.md.

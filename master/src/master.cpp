@@ -7,6 +7,7 @@
 #include "master/drive_errors.hpp"
 #include "master_internal.hpp"
 #include "master_runs.hpp"
+#include "motion_runs.hpp"
 
 namespace master {
 
@@ -141,6 +142,10 @@ Master::~Master() {
   for (auto& run : bring_ups_)
     run->detach();
   for (auto& run : home_alls_)
+    run->detach();
+  for (auto& run : moves_)
+    run->detach();
+  for (auto& run : cyclic_moves_)
     run->detach();
   image_->remove_from(driver_);
   for (auto& [n, s] : nodes_)

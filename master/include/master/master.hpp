@@ -87,6 +87,7 @@
 #include "cia402/robot_config.hpp"
 #include "master/failure.hpp"
 #include "master/homing_plan.hpp"
+#include "master/motion.hpp"
 #include "master/process_image.hpp"
 
 namespace master {
@@ -278,6 +279,11 @@ class Master {
   /// Homes every axis by `groups` (see home_groups()); `method` overrides each axis's.
   void home_all(std::vector<std::vector<std::uint8_t>> groups, std::optional<std::int8_t> method,
                 Done<HomeAllReport> done);
+  /// Moves the axes of `request` together in profile position mode so that
+  /// they arrive together (motion.hpp). The drives must be brought up.
+  void move(const MoveRequest& request, Done<MoveReport> done);
+  /// The same move in cyclic synchronous position mode on the master's SYNC (motion.hpp).
+  void move_cyclic(const CyclicMoveRequest& request, Done<MoveReport> done);
   /// Halts a homing in progress (controlword bit 8); its report says Halted with `reason`.
   void halt(std::uint8_t node, std::string reason);
   /// Moves the drive through the CiA 402 state machine to `target` (Fault is
@@ -320,7 +326,11 @@ class Master {
   class BringUpRun;
   class HomeAllRun;
   class ProbeHomingRun;
+  class MoveRun;
+  class CyclicMoveRun;
   friend class HomingRun;
+  friend class MoveRun;
+  friend class CyclicMoveRun;
   friend class ProbeHomingRun;
   friend class BringUpRun;
   friend class HomeAllRun;
@@ -375,6 +385,8 @@ class Master {
   std::map<std::uint8_t, HomingProgress> ended_homings_;  // the last one per node
   std::vector<std::shared_ptr<BringUpRun>> bring_ups_;
   std::vector<std::shared_ptr<HomeAllRun>> home_alls_;
+  std::vector<std::shared_ptr<MoveRun>> moves_;
+  std::vector<std::shared_ptr<CyclicMoveRun>> cyclic_moves_;
   std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);  // posted callbacks check it
   bool listening_ = false;
 };
