@@ -22,6 +22,10 @@ target_sources(drive_emulator PRIVATE
   src/device_modes.cpp
   src/cia402_device.cpp
 
+  # simulation only: the truth behind the sensors (0x4000), never seen by the firmware
+  src/homing_truth.cpp
+  src/device_truth.cpp
+
   # the emulated robot: physics configuration, one CANopen drive per node
   src/physics_config.cpp
   src/emulated_robot.cpp

@@ -335,10 +335,29 @@ void Axis::acknowledge_encoder_error() {
 void Axis::inject_count_jump(std::int64_t counts) { count_jump_ += counts; }
 
 void Axis::log_truth(double t, TruthSignal signal, bool active, int direction, double x) {
+  const TruthEdge edge{time_of(t), signal, active, direction, x - origin_floor_, x / counts_per_output_rad_};
   if (config_.record_truth_edges) {
-    truth_edges_.push_back(TruthEdge{time_of(t), signal, active, direction, x - origin_floor_,
-                                     x / counts_per_output_rad_});
+    truth_edges_.push_back(edge);
   }
+  // A short history for the truth side (0x4000 "simulation only"), which looks
+  // up the edge a homing latched once the homing has ended.
+  recent_truth_edges_.push_back(edge);
+  if (recent_truth_edges_.size() > kRecentTruthEdges) {
+    recent_truth_edges_.pop_front();
+  }
+}
+
+std::optional<TruthEdge> Axis::truth_edge_at(canopen::TimePoint time, TruthSignal signal) const {
+  for (auto it = recent_truth_edges_.rbegin(); it != recent_truth_edges_.rend(); ++it) {
+    if (it->time == time && it->signal == signal) {
+      return *it;
+    }
+  }
+  return std::nullopt;
+}
+
+IndexGeometry Axis::truth_index() const {
+  return IndexGeometry{config_.encoder.index_present, index_base_, cpr_, index_width_};
 }
 
 SensorView Axis::sensors() const {

@@ -13,6 +13,7 @@
 
 #include "canopen/od_communication.hpp"
 #include "device_entries.hpp"
+#include "device_truth.hpp"
 
 namespace emulator {
 
@@ -475,6 +476,7 @@ void Cia402Device::publish() {
     publish_value(d, *e.home_switch_distance[3], wrap32(m->home_count));
     publish_value(d, *e.home_switch_distance[4], wrap32(m->edge_count.value_or(m->home_count)));
   }
+  publish_truth(true);
 }
 
 }  // namespace emulator

@@ -212,6 +212,7 @@ void Cia402Device::add_objects() {
                 {od::k2000_sub8_measurement_valid, process("Measurement valid", Unsigned8)}});
 
   e_ = std::make_unique<Entries>(Entries::resolve(od_));
+  if (c.truth_objects) add_truth_objects();
 }
 
 void Cia402Device::attach_hooks() {

@@ -76,6 +76,7 @@ std::int64_t DriveFirmware::position_actual() const {
 void DriveFirmware::start_homing(const HomingParameters& parameters, canopen::TimePoint now) {
   sync(now);
   pending_events_.clear();  // edges before the start belong to no procedure
+  ++homing_starts_;
   apply(homing_.start(parameters, axis_.sensors(), feedback(), now));
 }
 

@@ -160,6 +160,7 @@ EmulatedDrive::EmulatedDrive(DriveSetup setup, canopen::Executor& executor, std:
   if (!bus_) throw std::invalid_argument(fmt::format("node {}: no bus endpoint", setup_.settings.node));
   const std::uint8_t node = setup_.settings.node;
   setup_.device.node_id = node;
+  setup_.device.truth_objects = setup_.device.truth_objects && options_.truth_objects;
 
   store_ = std::make_unique<canopen::ParameterStore>(od_, parameter_file(options_, node), logger_);
   canopen::od::CommunicationConfig communication = communication_config(setup_.device);

@@ -4,7 +4,7 @@
 //
 //   ds402-drive-emulator [--bus URI] [--nodes SET] [--config FILE] [--seed N]
 //                        [--time-scale X] [--write-eds FILE] [--store-dir DIR]
-//                        [--log-level LEVEL]
+//                        [--no-truth] [--log-level LEVEL]
 //
 // Bus: --bus, else the configuration's [bus] uri, else vcan0 when that
 // interface is up, else ipc:ds402. On ipc: the emulator serves the hub itself
@@ -17,6 +17,10 @@
 // Stored parameters: with --store-dir each drive keeps what "save" to 0x1010
 // stores in DIR/node-NN.params (created if missing) and loads it at power-on
 // and at every NMT reset; without it the drives do not save.
+//
+// Truth: each drive serves 0x4000 "Simulation only: axis truth" (the true
+// angle and homing error, cia402/objects.hpp); --no-truth leaves it out, so
+// that the drives cannot be told from real ones on the bus.
 //
 // Exit codes: 0 ended by SIGINT/SIGTERM, 1 a file could not be written,
 // 2 bad arguments or configuration, 3 bus error.
@@ -90,6 +94,7 @@ struct Options {
   std::string store_dir;
   std::uint64_t seed = 1;
   double time_scale = 1.0;
+  bool no_truth = false;
   std::string log_level = "info";
 };
 
@@ -208,6 +213,7 @@ int run(const Options& o) {
   // At most one wake-up per millisecond and drive: faster physics runs several
   // control cycles per wake-up instead of more wake-ups.
   drive_options.min_wake_interval = std::chrono::milliseconds(1);
+  drive_options.truth_objects = !o.no_truth;
   if (!o.store_dir.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(o.store_dir, ec);
@@ -297,6 +303,9 @@ int main(int argc, char** argv) {
                  "physics time per wall time, 0.001..1000: axis motion, control cycles and homing run this much "
                  "faster; CAN timing (heartbeats, SDO timeouts, PDO timers) stays real-time")
       ->capture_default_str();
+  app.add_flag("--no-truth", o.no_truth,
+               "leave out 0x4000 \"Simulation only: axis truth\" (true angle, homing error): the drives then "
+               "look like real ones on the bus, and their EDS has no such object");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error or off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();

@@ -25,7 +25,9 @@
 // `demand()`, edge events and the command functions are the firmware side;
 // everything named truth* is for tests and the accuracy study only.
 
+#include <cmath>
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -77,6 +79,26 @@ struct TruthEdge {
   int direction = 0;
   double counts = 0.0;  ///< exact position, encoder frame
   double output_rad = 0.0;
+};
+
+/// The count a quadrature decoder shows just after the shaft passed `x`
+/// (model counts: the encoder count before the power-on origin is taken off)
+/// moving `direction`: the count of the quadrature state it entered. Count c
+/// is the state [c, c + 1): moving + the state entered at x is floor(x),
+/// moving - it is ceil(x) - 1. The two differ only for an edge exactly on a
+/// count boundary (floor(x) there is the state just left), which is where a
+/// gated index pulse's edges lie.
+inline double count_entered(double x, int direction) {
+  return direction < 0 ? std::ceil(x) - 1.0 : std::floor(x);
+}
+
+/// The index pulses, truly (truth side): pulse k is active on
+/// [first + k * period, first + k * period + width), model counts.
+struct IndexGeometry {
+  bool present = false;
+  double first = 0.0;
+  double period = 0.0;
+  double width = 0.0;
 };
 
 class Axis {
@@ -139,6 +161,17 @@ class Axis {
   AxisTruth truth() const;
   const std::vector<TruthEdge>& truth_edges() const { return truth_edges_; }
   void clear_truth_edges() { truth_edges_.clear(); }
+  /// The edge of `signal` at `time` among the last kRecentTruthEdges edges
+  /// (kept whether or not record_truth_edges is set), if there is one.
+  static constexpr std::size_t kRecentTruthEdges = 64;
+  std::optional<TruthEdge> truth_edge_at(canopen::TimePoint time, TruthSignal signal) const;
+  /// Model counts (the unit of SwitchModel's edges and IndexGeometry) minus
+  /// this = the encoder's frame (AxisTruth::counts, TruthEdge::counts).
+  double truth_origin() const { return origin_floor_; }
+  IndexGeometry truth_index() const;
+  /// The counts injected by inject_count_jump so far (the count reads this
+  /// much more than the shaft's angle gives).
+  std::int64_t truth_count_jump() const { return count_jump_; }
   /// Output angle -> position in the encoder's frame (real-valued counts), and back.
   double truth_counts_of(double output_rad) const;
   double truth_output_rad_of(double counts) const;
@@ -192,6 +225,7 @@ class Axis {
   std::optional<std::int64_t> encoder_error_;     // latched by check_index
 
   std::vector<TruthEdge> truth_edges_;
+  std::deque<TruthEdge> recent_truth_edges_;  // the last kRecentTruthEdges, always
 };
 
 }  // namespace emulator

@@ -95,6 +95,14 @@
 // TPDO inhibit time 1 ms (PdoDefaults). Construct the device before the PDO
 // engines resolve their mappings, or let them follow mapping changes.
 //
+// Simulation only: 0x4000 "Simulation only: axis truth" (cia402/objects.hpp,
+// emulator/homing_truth.hpp for the reference of subs 3-6) tells what the
+// physics knows and no real drive could: the true angle, and the homing error
+// against the home a perfect homing would have found. Each sub is computed
+// from the axis at every read and kept current every control cycle (for a
+// TPDO). Nothing in the firmware reads it. DeviceConfig::truth_objects = false
+// leaves it out.
+//
 // The object list with types and access is in device_objects.cpp and in the
 // EDS exported from the OD; names are the standard CiA 402 ParameterNames.
 
@@ -203,6 +211,13 @@ class Cia402Device final : public canopen::Service {
   std::uint16_t mode_bits() const;
   bool halted() const;
 
+  // device_truth.cpp: 0x4000 "Simulation only: axis truth"
+  struct Truth;
+  void add_truth_objects();
+  /// Refreshes 0x4000 from the axis's truth; `notify`: as a local write (a
+  /// TPDO sees the change), else assigned (from a read hook).
+  void publish_truth(bool notify);
+
   // device_modes.cpp
   bool mode_supported(std::int8_t mode) const;
   canopen::SdoAbort request_mode(std::int8_t mode, canopen::TimePoint now);
@@ -236,6 +251,7 @@ class Cia402Device final : public canopen::Service {
   DriveFirmware firmware_;
   DriveStateMachine state_machine_;
   std::unique_ptr<Entries> e_;
+  std::unique_ptr<Truth> truth_;  // null without DeviceConfig::truth_objects
 
   std::uint16_t controlword_ = 0;
   std::uint16_t statusword_ = 0;

@@ -157,6 +157,13 @@ struct DeviceConfig {
   double csp_corner_acceleration = 1.0e9;
 
   PdoDefaults pdo{};
+
+  // ---- simulation only ----------------------------------------------------------
+  /// Serve 0x4000 "Simulation only: axis truth" (cia402/objects.hpp): the
+  /// physical state behind the sensors, read-only and TPDO-mappable. false:
+  /// the object is absent (an SDO read aborts 0x06020000, the EDS has no such
+  /// object), as on a real drive (`ds402-drive-emulator --no-truth`).
+  bool truth_objects = true;
 };
 
 /// The CiA 301 objects of this device (used when the OD has none yet):

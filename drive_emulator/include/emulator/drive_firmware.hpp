@@ -67,6 +67,9 @@ class DriveFirmware {
   void halt_homing(canopen::TimePoint now);
   HomingEngine& homing() { return homing_; }
   const HomingEngine& homing() const { return homing_; }
+  /// Homing procedures started (start_homing calls) since power-on: tells an
+  /// observer that a new procedure began even when the last one still ran.
+  std::uint32_t homing_starts() const { return homing_starts_; }
 
   // ---- other modes: positions in 0x6064 units ------------------------------
   bool move_velocity(double velocity, double acceleration, double deceleration,
@@ -92,6 +95,7 @@ class DriveFirmware {
   std::vector<EdgeEvent> events_;
   std::vector<EdgeEvent> pending_events_;  // advanced between cycles, not yet seen by homing
   std::int64_t offset_ = 0;
+  std::uint32_t homing_starts_ = 0;
   std::int64_t last_count_ = 0;
   canopen::TimePoint last_cycle_{};
   double velocity_actual_ = 0.0;

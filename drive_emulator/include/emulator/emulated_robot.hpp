@@ -48,7 +48,8 @@
 // and homing events.
 //
 // Truth accessors (truth(), axis()) are for tests and the accuracy study; a
-// master sees only the bus.
+// master sees only the bus, where 0x4000 "Simulation only: axis truth" shows
+// the same truth (unless EmulatedDriveOptions::truth_objects is false).
 
 #include <cstdint>
 #include <functional>
@@ -103,6 +104,10 @@ struct EmulatedDriveOptions {
   canopen::Duration min_wake_interval{0};
   /// Keep the log of true switch and index edges (Axis::truth_edges).
   bool record_truth_edges = false;
+  /// Serve 0x4000 "Simulation only: axis truth" (DeviceConfig::truth_objects;
+  /// false overrides a setup's true): false makes the drives indistinguishable
+  /// from real ones on the bus.
+  bool truth_objects = true;
   /// Where the drives keep their stored parameters (0x1010 "save"): one file
   /// per node, canopen::parameter_file_name(node), e.g. node-03.params. The
   /// directory must exist. Empty: the drives do not save.

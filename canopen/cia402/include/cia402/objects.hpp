@@ -85,17 +85,23 @@ inline constexpr std::uint8_t k2000_sub8_measurement_valid = 8;       ///< U8 1:
 ///
 /// The reference of subs 3-6 is the *intended* home of the last homing: the
 /// nominal place (no repeatability error, hysteresis as the method approaches
-/// it) of the switch edge the method homes on, for index methods the first
-/// index pulse after that nominal edge, for methods 35/37 the position where
-/// homing was done. Subs 3-6 are in the frame of 0x6064 as a perfect homing
-/// would have set it; they hold 0 while sub 7 bit 0 is clear.
+/// it) of the switch edge the method homes on (the limit switch for 17/18;
+/// with the home input wired as switch AND index, the index edge nearest it
+/// inside the switch), for index methods the first index pulse after that
+/// nominal edge (33/34: after the start), for methods 35/37 the position where
+/// homing was done; precisely, the count a perfect homing latches there (the
+/// quadrature state entered at that edge), taken at its lower boundary, so a
+/// perfectly homed drive shows sub 4 = floor(x) - x, in (-1, 0]: only the
+/// encoder's quantisation (the drive emulator's homing_truth.hpp, per method
+/// family). Subs 3-6 are in the frame of 0x6064 as a perfect homing would have
+/// set it; they hold 0 while sub 7 bit 0 is clear.
 inline constexpr std::uint16_t k4000_truth = 0x4000;
 inline constexpr std::uint8_t k4000_sub1_true_output_angle = 1;       ///< REAL64 rad, output shaft, origin = the configured axis zero
-inline constexpr std::uint8_t k4000_sub2_true_encoder_position = 2;   ///< REAL64 counts, the encoder's frame (floor = the raw count)
+inline constexpr std::uint8_t k4000_sub2_true_encoder_position = 2;   ///< REAL64 counts, the encoder's frame (floor = the raw count 0x6063, unless a count jump was injected)
 inline constexpr std::uint8_t k4000_sub3_true_position = 3;           ///< REAL64 counts, 0x6064's frame, perfect homing
 inline constexpr std::uint8_t k4000_sub4_homing_error = 4;            ///< REAL64 counts, 0x6064 - sub 3 (believed - true), now
-inline constexpr std::uint8_t k4000_sub5_true_switch_edge = 5;        ///< REAL64 counts, 0x6064's frame: the switch edge the homing saw, truly
-inline constexpr std::uint8_t k4000_sub6_true_index_position = 6;     ///< REAL64 counts, 0x6064's frame: the index edge the homing latched, truly
+inline constexpr std::uint8_t k4000_sub5_true_switch_edge = 5;        ///< REAL64 counts, 0x6064's frame: the edge E the homing latched (switch, or the index edge ending the AND-gated input), truly
+inline constexpr std::uint8_t k4000_sub6_true_index_position = 6;     ///< REAL64 counts, 0x6064's frame: the index edge the homing latched, truly (moving +: the pulse's lower end, -: its upper end)
 inline constexpr std::uint8_t k4000_sub7_truth_valid = 7;             ///< U8 bit 0 homed (subs 3, 4), bit 1 sub 5, bit 2 sub 6
 
 /// 0x1000 device type of a CiA 402 servo drive: profile 402 (0x0192) in the low
