@@ -13,6 +13,7 @@ target_sources(master PRIVATE
   src/probe_homing.cpp
   src/motion.cpp
   src/motion_cyclic.cpp
+  src/trajectory.cpp
 )
 
 # PLCopen homing function blocks (Part 1 MC_Home, Part 5 procedures): plcopen/README.md.
@@ -36,6 +37,7 @@ target_sources(master PRIVATE src/defaults.cpp)
 
 ds402_program(NAME ds402-master
   SOURCES tools/ds402_master.cpp tools/progress_display.cpp tools/plcopen_command.cpp
+    tools/trajectory_command.cpp
   LIBRARIES ds402::master CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)
 
 # libgetabspos.so: the paper's GetAbsolutePosition DLL for Linux. C ABI; only

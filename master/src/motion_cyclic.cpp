@@ -25,6 +25,10 @@ constexpr std::int8_t kCyclicSynchronousPosition = 8;
 // transmission types: 1 = synchronous, every SYNC; 255 = event driven (default).
 constexpr std::uint16_t k1401_rpdo2_communication = 0x1401;
 constexpr std::uint8_t kSynchronousEverySync = 1;
+constexpr std::uint8_t kSynchronousEverySecondSync = 2;
+// The drive's TPDO2 (0x6041, 0x6064) and TPDO4 (0x6041, 0x606C).
+constexpr std::uint16_t k1801_tpdo2_communication = 0x1801;
+constexpr std::uint16_t k1803_tpdo4_communication = 0x1803;
 constexpr std::uint8_t kEventDriven = 255;
 constexpr std::uint32_t kRpdo2Base = 0x300;
 // 0x1005 with bit 30 "this device generates SYNC" and the default COB-ID 0x080.
@@ -140,6 +144,20 @@ std::vector<Step> Master::CyclicMoveRun::preparation(std::size_t i) {
                                            co::kPdoTransmissionType, kSynchronousEverySync,
                                            std::move(next));
       },
+      // Position and velocity on SYNC instead of on every change: five moving
+      // axes would send 10,000 TPDOs/s, more than 1 Mbit/s carries beside
+      // the cycle's SYNC and RPDOs (the lowest-priority node starved and was
+      // "lost"). TPDO4 (velocity) on every second SYNC.
+      [self, node](FailureDone next) {
+        self->m_.write_value<std::uint8_t>(node, k1801_tpdo2_communication,
+                                           co::kPdoTransmissionType, kSynchronousEverySync,
+                                           std::move(next));
+      },
+      [self, node](FailureDone next) {
+        self->m_.write_value<std::uint8_t>(node, k1803_tpdo4_communication,
+                                           co::kPdoTransmissionType, kSynchronousEverySecondSync,
+                                           std::move(next));
+      },
       [self, node, start = axes_[i].report.start](FailureDone next) {
         self->m_.write_value<std::int32_t>(node, od402::k607a_target_position, 0, start,
                                            std::move(next));
@@ -203,13 +221,12 @@ void Master::CyclicMoveRun::on_sync() {
   if (cycles_ == 1)
     first_sync_ = now;
   if (last_cycle_ != 0) {
-    if (cycles_ < last_cycle_)
-      return;
-    // The final target is actuated: no more SYNC, wait for each axis to stand on it.
+    if (cycles_ != last_cycle_)
+      return;  // SYNC goes on (TPDO2 and TPDO4 are sent on it) until every axis stands
+    // The final target is actuated: wait for each axis to stand on it.
     m_.logger_->info("cyclic move: final targets actuated at SYNC {}", cycles_);
     auto self = shared_from_this();
     m_.post([self] {
-      self->stop_sync();
       for (std::size_t i = 0; i < self->axes_.size(); ++i)
         self->check_arrival(i);
     });
@@ -248,8 +265,10 @@ void Master::CyclicMoveRun::check_arrival(std::size_t i) {
   const std::int64_t window = window_[i];
   m_.watch(
       axes_[i].request.node,
+      // Within 0x6067 of the final target and standing (0x606C = 0 in TPDO4).
       [target, window](const DriveImage& d) {
-        return !enabled(d) || std::abs(std::int64_t{d.position_actual} - target) <= window;
+        return !enabled(d) || (std::abs(std::int64_t{d.position_actual} - target) <= window &&
+                               d.received[3] > 0 && d.velocity_actual == 0);
       },
       remaining(), true, [self, i](WatchEnd end) {
         if (self->detached_ || !self->judge(i, end, "the final target within 0x6067"))
@@ -259,7 +278,12 @@ void Master::CyclicMoveRun::check_arrival(std::size_t i) {
         a.report.started = canopen::Duration{0};
         a.report.arrival = self->m_.executor_.now() - self->first_sync_;
         a.report.position = self->m_.image_->drive(a.request.node)->position_actual;
-        self->restore(i);
+        if (--self->open_ > 0)
+          return;
+        self->stop_sync();
+        self->open_ = self->axes_.size();
+        for (std::size_t k = 0; k < self->axes_.size(); ++k)
+          self->restore(k);
       });
 }
 
@@ -267,15 +291,23 @@ void Master::CyclicMoveRun::check_arrival(std::size_t i) {
 // PDO-driven modes behave as before the run. The drive stays in mode 8.
 void Master::CyclicMoveRun::restore(std::size_t i) {
   auto self = shared_from_this();
-  m_.write_value<std::uint8_t>(axes_[i].request.node, k1401_rpdo2_communication,
-                               co::kPdoTransmissionType, kEventDriven, [self](const Failure& f) {
-                                 if (self->detached_ || self->ended_)
-                                   return;
-                                 if (f)
-                                   return self->fail(f);
-                                 if (--self->open_ == 0)
-                                   self->finish();
-                               });
+  const std::uint8_t node = axes_[i].request.node;
+  auto steps = std::make_shared<std::vector<Step>>();
+  for (const std::uint16_t pdo : {k1401_rpdo2_communication, k1801_tpdo2_communication,
+                                  k1803_tpdo4_communication}) {
+    steps->push_back([self, node, pdo](FailureDone next) {
+      self->m_.write_value<std::uint8_t>(node, pdo, co::kPdoTransmissionType, kEventDriven,
+                                         std::move(next));
+    });
+  }
+  run_steps(steps, 0, [self](const Failure& f) {
+    if (self->detached_ || self->ended_)
+      return;
+    if (f)
+      return self->fail(f);
+    if (--self->open_ == 0)
+      self->finish();
+  });
 }
 
 bool Master::CyclicMoveRun::judge(std::size_t i, WatchEnd end, std::string_view waiting_for,
@@ -344,8 +376,11 @@ void Master::CyclicMoveRun::fail(Failure failure) {
   if (cycles_ > 0) {
     for (const auto& a : axes_) {
       m_.write_controlword(a.request.node, kHalt, [](const Failure&) {});
-      m_.write_value<std::uint8_t>(a.request.node, k1401_rpdo2_communication,
-                                   co::kPdoTransmissionType, kEventDriven, [](const Failure&) {});
+      for (const std::uint16_t pdo : {k1401_rpdo2_communication, k1801_tpdo2_communication,
+                                      k1803_tpdo4_communication}) {
+        m_.write_value<std::uint8_t>(a.request.node, pdo, co::kPdoTransmissionType, kEventDriven,
+                                     [](const Failure&) {});
+      }
     }
   }
   finish();

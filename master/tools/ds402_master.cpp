@@ -9,7 +9,8 @@
 //     sdo read NODE INDEX[:SUB] [--type T]
 //     sdo write NODE INDEX[:SUB] VALUE [--type T]
 //     nmt start|stop|preop|reset|reset-comm NODE|all
-//     accuracy [--reference POINT]           positions -> FK -> the paper's trajectory
+//     accuracy [--reference POINT]           homing error (truth) -> tool error along the trajectory
+//     trajectory [--home] [--points LIST] [--repeat N] [--mode pp|csp] [--csv F] [--plot F.png]
 //
 // Exit codes (kExit* below): 0 success, 2 bad arguments or configuration,
 // 3 bus error, 4 missing node, 5 homing failed, 6 device error (SDO abort,
@@ -23,6 +24,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <optional>
@@ -54,8 +56,10 @@
 #include "master/drive_errors.hpp"
 #include "master/homing_plan.hpp"
 #include "master/master.hpp"
+#include "master/trajectory.hpp"
 #include "plcopen_command.hpp"
 #include "progress_display.hpp"
+#include "trajectory_command.hpp"
 
 namespace {
 
@@ -1108,16 +1112,83 @@ int cmd_nmt(const Context& c, const std::string& command, const std::string& tar
   return kExitOk;
 }
 
-int cmd_accuracy(const Context& c, const std::string& reference) {
+kinematics::Robot load_kinematics(const Context& c) {
   const auto kin = kinematics::load_robot_config(c.config_path);
-  kinematics::Robot robot = kinematics::paper_robot();
-  if (kin.ok()) {
-    robot = *kin.robot;
-  } else {
-    for (const auto& e : kin.errors)
-      c.logger->warn("{}", e.to_string());
-    c.logger->warn("using the paper's robot for the kinematics");
+  if (kin.ok())
+    return *kin.robot;
+  for (const auto& e : kin.errors)
+    c.logger->warn("{}", e.to_string());
+  c.logger->warn("using the paper's robot for the kinematics");
+  return kinematics::paper_robot();
+}
+
+/// 0x4000:4 (homing error, counts, believed - true) of each axis, when its
+/// 0x4000:7 bit 0 says it is meaningful; nullopt for all when a drive has no
+/// 0x4000 (SDO abort 0x06020000: a real drive, or the emulator's --no-truth).
+struct TruthRead {
+  bool available = true;
+  std::string note;
+  std::vector<std::optional<double>> homing_error_counts;
+  master::Failure failure;
+};
+
+TruthRead read_homing_errors(Session& s, const std::vector<Reading>& readings) {
+  TruthRead out;
+  namespace od402 = cia402::od;
+  struct Copy {
+    bool ok = false;
+    bool missing = false;
+    std::vector<std::uint8_t> data;
+    std::string error;
+  };
+  const auto read = [&](std::uint8_t node, std::uint8_t sub) {
+    return s.run<Copy>([&](auto done) {
+      s.master->sdo_read(node, od402::k4000_truth, sub, [done](const canopen::SdoResult& r) {
+        Copy copy{static_cast<bool>(r), false, {r.data.begin(), r.data.end()}, ""};
+        copy.missing = r.remote && (r.abort_code() == canopen::SdoAbort::ObjectDoesNotExist ||
+                                    r.abort_code() == canopen::SdoAbort::SubIndexDoesNotExist);
+        if (!r)
+          copy.error = fmt::format("node {}: reading 0x4000:{:02X}: {}", r.node, r.sub_index,
+                                   r.error.message());
+        done(copy);
+      });
+    });
+  };
+  for (const auto& r : readings) {
+    const auto valid = read(r.axis->node, od402::k4000_sub7_truth_valid);
+    if (!valid) {
+      out.failure = {master::FailureKind::BusError, 0, "interrupted", ""};
+      return out;
+    }
+    if (valid->missing) {
+      out.available = false;
+      out.note = fmt::format("node {} has no 0x4000 (SDO abort 0x06020000): truth unavailable",
+                             r.axis->node);
+      out.homing_error_counts.clear();
+      return out;
+    }
+    if (!valid->ok || valid->data.size() != 1) {
+      out.failure = {master::FailureKind::SdoFailed, r.axis->node, valid->error,
+                     "check the drive's 0x4000 object"};
+      return out;
+    }
+    if ((valid->data[0] & 0x01U) == 0) {
+      out.homing_error_counts.emplace_back();
+      continue;
+    }
+    const auto e = read(r.axis->node, od402::k4000_sub4_homing_error);
+    if (!e || !e->ok || e->data.size() != 8) {
+      out.failure = {master::FailureKind::SdoFailed, r.axis->node,
+                     e ? e->error : std::string("interrupted"), "check the drive's 0x4000 object"};
+      return out;
+    }
+    out.homing_error_counts.emplace_back(canopen::decode<double>(e->data.data()));
   }
+  return out;
+}
+
+int cmd_accuracy(const Context& c, const std::string& reference) {
+  const kinematics::Robot robot = load_kinematics(c);
   const auto ref = kinematics::find_trajectory_point(reference);
   if (!ref) {
     print_error(fmt::format("--reference {}: no such point; use HOME or P1..P10", reference));
@@ -1135,26 +1206,67 @@ int cmd_accuracy(const Context& c, const std::string& reference) {
     return interrupted(c);
   if (failure)
     return report_failure(c, failure, false);
+  const TruthRead truth = read_homing_errors(s, readings);
+  if (g_interrupted.load())
+    return interrupted(c);
+  if (truth.failure)
+    return report_failure(c, truth.failure, false);
   // The axes in [[axis]] order are q1..q5; each reads 0 at its home point (HOME of Table I).
   kinematics::JointVector measured;
   for (int i = 0; i < kinematics::kJointCount; ++i) {
     const auto& r = readings[static_cast<std::size_t>(i)];
     measured[i] = kinematics::radians(r.axis->degrees_of(r.image->position_actual));
   }
-  const kinematics::JointVector offsets = measured - ref->joints;
+  bool have_error = truth.available;
+  kinematics::JointVector homing_error = kinematics::JointVector::Zero();  // rad, believed - true
+  for (int i = 0; i < kinematics::kJointCount && have_error; ++i) {
+    const auto& e = truth.homing_error_counts[static_cast<std::size_t>(i)];
+    if (!e)
+      have_error = false;
+    else
+      homing_error[i] = kinematics::radians(
+          *e / readings[static_cast<std::size_t>(i)].axis->counts_per_output_degree());
+  }
+  // With truth: the robot commanded to q stands at q - e, so the tool is off
+  // by FK(q - e) - FK(q) (propagation). Without: the deviation of the joints
+  // read from the reference pose, carried along the trajectory.
+  const kinematics::JointVector offsets = have_error ? kinematics::JointVector(-homing_error)
+                                                     : kinematics::JointVector(measured - ref->joints);
   const double mm = kinematics::millimetres_per(robot.unit);
   const auto unit = kinematics::to_string(robot.unit);
   const kinematics::Position tool = kinematics::fk_equation3(robot.geometry, measured);
+  const std::string quantity =
+      have_error ? "tool error caused by the homing error (from truth): FK(q - e) - FK(q)"
+                 : fmt::format("pose deviation from the reference {} (not a homing error: {})",
+                               ref->name,
+                               truth.available ? "the drives are not homed, truth has no homing "
+                                                 "error"
+                                               : "truth unavailable");
   json points = json::array();
   if (!c.json) {
-    std::string q;
-    for (int i = 0; i < kinematics::kJointCount; ++i) {
-      q += fmt::format("{}q{} {:.5f} deg (offset {:+.5f})", i == 0 ? "" : ", ", i + 1,
-                       kinematics::degrees(measured[i]), kinematics::degrees(offsets[i]));
+    if (have_error) {
+      std::string line = "homing error per axis (0x4000:4, believed - true):";
+      for (int i = 0; i < kinematics::kJointCount; ++i) {
+        const auto& r = readings[static_cast<std::size_t>(i)];
+        const double counts = *truth.homing_error_counts[static_cast<std::size_t>(i)];
+        line += fmt::format("\n  {:6} node {:3}  {:+9.3f} counts  {:+10.5f} mdeg", r.axis->name,
+                            r.axis->node, counts,
+                            1000.0 * counts / r.axis->counts_per_output_degree());
+      }
+      put(line);
+    } else {
+      std::string q;
+      for (int i = 0; i < kinematics::kJointCount; ++i) {
+        q += fmt::format("{}q{} {:.5f} deg (offset {:+.5f})", i == 0 ? "" : ", ", i + 1,
+                         kinematics::degrees(measured[i]), kinematics::degrees(offsets[i]));
+      }
+      put(fmt::format("joints read: {} (reference {})", q, ref->name));
+      if (!truth.available)
+        put(truth.note + "; the homing error cannot be known from the bus");
     }
-    put(fmt::format("joints read: {} (reference {})", q, ref->name));
-    put(fmt::format("tool point by FK: x {:.4f} y {:.4f} z {:.4f} {}", tool.x(), tool.y(), tool.z(),
-                    unit));
+    put(fmt::format("tool point by FK of the joints read: x {:.4f} y {:.4f} z {:.4f} {}", tool.x(),
+                    tool.y(), tool.z(), unit));
+    put(quantity + ", along the paper's trajectory:");
     put(fmt::format("{:5} {:>10} {:>10} {:>10}   {:>9} {:>9} {:>9} {:>9}   {:>9}", "point", "x",
                     "y", "z", "dx mm", "dy mm", "dz mm", "|d| mm", "|d| in"));
   }
@@ -1179,12 +1291,21 @@ int cmd_accuracy(const Context& c, const std::string& reference) {
   if (c.json) {
     json joints = json::array();
     for (int i = 0; i < kinematics::kJointCount; ++i) {
-      joints.push_back(json{{"axis", readings[static_cast<std::size_t>(i)].axis->name},
-                            {"measured_deg", kinematics::degrees(measured[i])},
-                            {"offset_deg", kinematics::degrees(offsets[i])}});
+      const auto& r = readings[static_cast<std::size_t>(i)];
+      json j{{"axis", r.axis->name},
+             {"measured_deg", kinematics::degrees(measured[i])},
+             {"offset_deg", kinematics::degrees(offsets[i])}};
+      if (have_error) {
+        const double counts = *truth.homing_error_counts[static_cast<std::size_t>(i)];
+        j["homing_error_counts"] = counts;
+        j["homing_error_mdeg"] = 1000.0 * counts / r.axis->counts_per_output_degree();
+      }
+      joints.push_back(j);
     }
     put(json{{"ok", true},
-             {"reference", ref->name},
+             {"truth_available", truth.available},
+             {"quantity", have_error ? "homing error propagation" : "pose deviation"},
+             {"reference", have_error ? json(nullptr) : json(ref->name)},
              {"unit", unit},
              {"joints", joints},
              {"tool", {tool.x(), tool.y(), tool.z()}},
@@ -1192,7 +1313,130 @@ int cmd_accuracy(const Context& c, const std::string& reference) {
              {"worst_error_mm", worst}}
             .dump(2));
   } else {
-    put(fmt::format("worst tool error along the trajectory: {:.4f} mm", worst));
+    put(fmt::format("worst {} along the trajectory: {:.4f} mm",
+                    have_error ? "tool error from the homing error" : "pose deviation", worst));
+  }
+  return kExitOk;
+}
+
+struct TrajectoryArgs {
+  bool home = false;
+  bool touch_probe = false;
+  std::string points;
+  int repeat = 1;
+  std::string mode = "pp";
+  std::string csv;
+  std::string plot;
+};
+
+int cmd_trajectory(const Context& c, const TrajectoryArgs& a) {
+  master::TrajectoryOptions options;
+  try {
+    if (!a.points.empty())
+      options.points = master::parse_point_list(a.points);
+  } catch (const std::invalid_argument& e) {
+    print_error(e.what());
+    return kExitBadArguments;
+  }
+  if (a.mode != "pp" && a.mode != "csp") {
+    print_error(fmt::format("--mode {}: use pp (profile position) or csp (cyclic synchronous "
+                            "position on SYNC)",
+                            a.mode));
+    return kExitBadArguments;
+  }
+  options.mode = a.mode == "pp" ? master::MotionMode::ProfilePosition
+                                : master::MotionMode::CyclicSynchronousPosition;
+  if (a.repeat < 1 || a.repeat > 1000) {
+    print_error(fmt::format("--repeat {}: give 1..1000 runs", a.repeat));
+    return kExitBadArguments;
+  }
+  if (a.repeat > 1 && !a.home) {
+    print_error("--repeat re-homes before each run: add --home");
+    return kExitBadArguments;
+  }
+  if (a.touch_probe && !a.home) {
+    print_error("--touch-probe says how to home: add --home");
+    return kExitBadArguments;
+  }
+  std::vector<std::vector<std::uint8_t>> groups;
+  try {
+    groups = master::home_groups(c.robot, std::nullopt);
+  } catch (const std::invalid_argument& e) {
+    print_error(e.what());
+    return kExitBadArguments;
+  }
+  const kinematics::Robot robot = load_kinematics(c);
+  Session s(c);
+  const auto up = s.run<master::BringUpReport>([&](auto done) { s.master->bring_up({}, done); });
+  if (!up)
+    return interrupted(c);
+  if (up->failure)
+    return report_failure(c, up->failure, false);
+  std::vector<std::uint8_t> all;
+  for (const auto& g : groups)
+    all.insert(all.end(), g.begin(), g.end());
+  std::vector<master::TrajectoryReport> runs;
+  json docs = json::array();
+  for (int k = 1; k <= a.repeat; ++k) {
+    if (a.home) {
+      const auto h = run_homing<master::HomeAllReport>(c, s, all, [&](auto done) {
+        if (a.touch_probe)
+          s.master->home_all_by_touch_probe(groups, done);
+        else
+          s.master->home_all(groups, std::nullopt, done);
+      });
+      if (!h)
+        return interrupted(c);
+      if (!c.json) {
+        for (const auto& r : h->axes)
+          print_home(r);
+      }
+      if (!h->complete())
+        return report_failure(c, h->failure, true, json{{"runs", docs}});
+    }
+    const auto r = s.run<master::TrajectoryReport>([&](auto done) {
+      master::run_trajectory(*s.master, robot, options, done);
+    });
+    if (!r)
+      return interrupted(c);
+    if (r->failure)
+      return report_failure(c, r->failure, false, json{{"runs", docs}});
+    runs.push_back(*r);
+    docs.push_back(ds402_master::trajectory_json(*r, c.robot));
+    if (!c.json) {
+      if (const auto line = ds402_master::homing_error_line(*r, c.robot); !line.empty())
+        put(line);
+      for (const auto& line : ds402_master::trajectory_table(*r, k, a.repeat))
+        put(line);
+    }
+  }
+  if (!c.json && runs.size() > 1) {
+    for (const auto& line : ds402_master::repeat_summary(runs))
+      put(line);
+  }
+  if (!a.csv.empty()) {
+    std::ofstream out(a.csv);
+    out << ds402_master::trajectory_csv(runs);
+    if (!out) {
+      print_error(fmt::format("--csv {}: cannot write the file", a.csv));
+      return kExitBadArguments;
+    }
+  }
+  if (!a.plot.empty()) {
+    if (const auto error = ds402_master::write_trajectory_plot(runs, a.plot)) {
+      print_error(*error);
+      return kExitBadArguments;
+    }
+    if (!c.json)
+      put(fmt::format("plot: {}", a.plot));
+  }
+  if (c.json) {
+    put(json{{"ok", true},
+             {"mode", a.mode},
+             {"repeat", a.repeat},
+             {"runs", docs},
+             {"summary", ds402_master::repeat_summary_json(runs)}}
+            .dump(2));
   }
   return kExitOk;
 }
@@ -1332,6 +1576,21 @@ int main(int argc, char** argv) {
   accuracy->add_option("--reference", reference,
                        "the pose the robot is meant to be in (HOME, P1..P10)");
 
+  auto* trajectory = app.add_subcommand(
+      "trajectory", "move the homed robot through the paper's points: nominal, believed and "
+                    "true tool points, error = true - nominal (Tables IV-VII)");
+  TrajectoryArgs traj;
+  trajectory->add_flag("--home", traj.home, "home-all first (and before each --repeat)");
+  trajectory->add_flag("--touch-probe", traj.touch_probe, "with --home: home by touch probe");
+  trajectory->add_option("--points", traj.points,
+                         "points in order, names and ranges, e.g. HOME,P1-P5 (default HOME..P10)");
+  trajectory->add_option("--repeat", traj.repeat, "runs, each re-homed (with --home)");
+  trajectory->add_option("--mode", traj.mode,
+                         "pp: profile position, axes arriving together; csp: cyclic synchronous "
+                         "position on a 2 ms SYNC");
+  trajectory->add_option("--csv", traj.csv, "write one row per point per run");
+  trajectory->add_option("--plot", traj.plot, "write a PNG of the error along the trajectory (gnuplot)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -1381,6 +1640,8 @@ int main(int argc, char** argv) {
       return cmd_nmt(c, nmt_command, nmt_target);
     if (accuracy->parsed())
       return cmd_accuracy(c, reference);
+    if (trajectory->parsed())
+      return cmd_trajectory(c, traj);
   } catch (const std::invalid_argument& e) {
     print_error(fmt::format("{}\n(check --bus {})", e.what(), c.bus_uri));
     return kExitBadArguments;

@@ -121,23 +121,24 @@ TEST_CASE("cyclic synchronous position move on the master's SYNC", "[motion][402
     REQUIRE(a.arrival);
     CHECK(std::abs(a.position - a.target) <= 10);
     CHECK(rig.robot->drive(a.node).dictionary().get<std::int8_t>(0x6061, 0) == 8);
-    // RPDO2 back to event driven.
+    // RPDO2, TPDO2 and TPDO4 back to event driven.
     CHECK(rig.robot->drive(a.node).dictionary().get<std::uint8_t>(0x1401, 2) == 255);
+    CHECK(rig.robot->drive(a.node).dictionary().get<std::uint8_t>(0x1801, 2) == 255);
+    CHECK(rig.robot->drive(a.node).dictionary().get<std::uint8_t>(0x1803, 2) == 255);
     // One RPDO2 per SYNC cycle while the targets were sent.
     CHECK(frames_with_id(rig, 0x300U + a.node, from) >= static_cast<std::size_t>(r.planned / 2ms));
   }
-  // SYNC every 2 ms over the profile's duration, and then no more.
+  // SYNC every 2 ms over the profile's duration and until the axes stand, then no more.
   const std::size_t syncs = frames_with_id(rig, 0x080, from);
   CHECK(syncs >= static_cast<std::size_t>(r.planned / 2ms));
-  CHECK(syncs <= static_cast<std::size_t>(r.planned / 2ms) + 4);
+  CHECK(syncs <= static_cast<std::size_t>(r.planned / 2ms) + 15);
   rig.executor.run_until([] { return false; }, rig.executor.now() + 100ms);
   CHECK(frames_with_id(rig, 0x080, from) == syncs);
-  // Every axis gets its final target on the same SYNC; arrival is seen in
-  // TPDO2, which on a bus loaded by the 2 ms cycle (SYNC, five RPDOs, the
-  // position and velocity TPDOs of five moving axes) reaches the master late
-  // for the lowest-priority node: bounded here by ten cycles.
+  // Every axis gets its final target on the same SYNC, and is seen standing
+  // on it (TPDO2 on every SYNC, TPDO4 on every second) a few cycles later.
   for (const auto& a : r.axes)
-    CHECK(*a.arrival <= r.planned + 4ms + 20ms);
+    CHECK(*a.arrival <= r.planned + 12ms);
+  CHECK(r.arrival_spread <= 4ms);
 }
 
 TEST_CASE("a move to an axis that is not configured fails clearly", "[motion]") {

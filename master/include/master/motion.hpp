@@ -59,7 +59,10 @@ struct MoveRequest {
 /// next interpolated 0x607A in the drive's RPDO2 (0x300 + n: 0x6040
 /// controlword, 0x607A target position). The run sets RPDO2's transmission
 /// type (0x1401:02) to 1, synchronous (CiA 301 §7.2.2.2: the data received
-/// acts at the next SYNC), and puts it back to 255 at the end. Interpolation
+/// acts at the next SYNC), and TPDO2 (0x1801:02, position) to 1 and TPDO4
+/// (0x1803:02, velocity) to 2 (every second SYNC), so that five moving axes
+/// fit the bus; all three go back to 255 (event driven) at the end. SYNC runs
+/// until every axis stands within 0x6067 of its target. Interpolation
 /// in joint space: every axis follows s(t) = 10 t^3 - 15 t^4 + 6 t^5 of the
 /// same duration (zero velocity and acceleration at both ends), the duration
 /// chosen so that no axis exceeds its velocity or acceleration limit.
@@ -80,8 +83,8 @@ struct AxisMoveReport {
   /// set-point acknowledge; csp: 0 (every axis follows the same SYNCs).
   std::optional<canopen::Duration> started;
   /// From the first set-point edge sent (pp) or the first SYNC (csp) to the
-  /// TPDO that showed arrival (bit 10 in pp; 0x6064 within 0x6067 of the
-  /// final target in csp).
+  /// TPDO that showed arrival (bit 10 in pp; in csp 0x6064 within 0x6067 of
+  /// the final target and 0x606C = 0).
   std::optional<canopen::Duration> arrival;
   std::int32_t position = 0;  ///< 0x6064 at arrival (TPDO image)
 };
