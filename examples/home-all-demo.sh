@@ -7,9 +7,13 @@
 #      paper's F8), with the per-axis "Home complete" report;
 #   3. GetAbsolutePosition through libgetabspos.so, loaded with dlopen by the
 #      C client examples/getabspos_client.c, as a CNC controller would;
-#   4. ds402-master accuracy: the homed positions through the kinematics,
-#      along the paper's trajectory (Tables I/II);
-#   5. stop the emulator.
+#   4. ds402-master accuracy: the homing error of each axis (believed - true,
+#      from the emulator's simulation-only truth object 0x4000) and the tool
+#      error it causes along the paper's trajectory (Tables I/II);
+#   5. ds402-master trajectory: the robot commanded to HOME..P10, per point
+#      the nominal, believed and true tool points and the error true - nominal
+#      (the paper's experiment, Tables IV-VII);
+#   6. stop the emulator.
 #
 # Usage: examples/home-all-demo.sh [BUILD_DIR]      (default build/default)
 # Environment: DEMO_TIME_SCALE (default 1: real time) runs the drives' physics
@@ -68,5 +72,9 @@ echo "== GetAbsolutePosition (libgetabspos.so through dlopen)"
 DS402_BUS=$bus DS402_CONFIG=$config "$client" "$library"
 
 echo
-echo "== ds402-master accuracy: the homed robot along the paper's trajectory"
+echo "== ds402-master accuracy: the homing error (truth) and the tool error it causes"
 "$master" --bus "$bus" --config "$config" --log-level warn accuracy
+
+echo
+echo "== ds402-master trajectory: the homed robot commanded to HOME..P10"
+"$master" --bus "$bus" --config "$config" --log-level warn trajectory

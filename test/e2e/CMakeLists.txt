@@ -39,3 +39,13 @@ add_test(NAME "e2e: ds402-master home-all against ds402-drive-emulator over ipc:
 set_tests_properties("e2e: ds402-master home-all against ds402-drive-emulator over ipc:" PROPERTIES
   LABELS e2e
   TIMEOUT 300)
+
+# The paper's experiment: ds402-master trajectory --home against the drive
+# emulator (HOME..P10, nominal / believed / true per point; csp; switch-only;
+# not homed; --no-truth).
+add_test(NAME "e2e: ds402-master trajectory against ds402-drive-emulator over ipc:"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/master_trajectory.sh $<TARGET_FILE:ds402-master>
+    $<TARGET_FILE:ds402-drive-emulator> ${PROJECT_SOURCE_DIR}/examples/robot.toml)
+set_tests_properties("e2e: ds402-master trajectory against ds402-drive-emulator over ipc:" PROPERTIES
+  LABELS e2e
+  TIMEOUT 400)
