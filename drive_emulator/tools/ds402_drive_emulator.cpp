@@ -3,8 +3,9 @@
 // object dictionary, CiA 301 services) per node.
 //
 //   ds402-drive-emulator [--bus URI] [--nodes SET] [--config FILE] [--seed N]
-//                        [--time-scale X] [--store-dir DIR] [--log-level LEVEL]
-//   ds402-drive-emulator --write-eds FILE [--node N] [--config FILE]
+//                        [--time-scale X] [--store-dir DIR] [--no-truth]
+//                        [--log-level LEVEL]
+//   ds402-drive-emulator --write-eds FILE [--node N] [--config FILE] [--no-truth]
 //
 // --write-eds writes the EDS of node N (default 1) as a freshly powered-on
 // drive of that node presents itself (its PDO mappings and timers included,
@@ -21,6 +22,10 @@
 // Stored parameters: with --store-dir each drive keeps what "save" to 0x1010
 // stores in DIR/node-NN.params (created if missing) and loads it at power-on
 // and at every NMT reset; without it the drives do not save.
+//
+// Truth: each drive serves 0x4000 "Simulation only: axis truth" (the true
+// angle and homing error, cia402/objects.hpp); --no-truth leaves it out, so
+// that the drives cannot be told from real ones on the bus.
 //
 // Exit codes: 0 ended by SIGINT/SIGTERM (or the EDS written), 1 a file could
 // not be written (--store-dir), 2 bad arguments or configuration (a --write-eds
@@ -97,6 +102,7 @@ struct Options {
   std::string store_dir;
   std::uint64_t seed = 1;
   double time_scale = 1.0;
+  bool no_truth = false;
   std::string log_level = "info";
 };
 
@@ -159,6 +165,7 @@ int write_eds_and_exit(const emulator::RobotSetup& setup, std::uint8_t node, con
   canopen::SimBus bus(executor);
   emulator::EmulatedDriveOptions drive_options;
   drive_options.seed = o.seed;
+  drive_options.truth_objects = !o.no_truth;  // the EDS lists 0x4000 only where the drive serves it
   std::unique_ptr<emulator::EmulatedRobot> robot;
   try {
     robot = std::make_unique<emulator::EmulatedRobot>(
@@ -249,6 +256,7 @@ int run(const Options& o) {
   // At most one wake-up per millisecond and drive: faster physics runs several
   // control cycles per wake-up instead of more wake-ups.
   drive_options.min_wake_interval = std::chrono::milliseconds(1);
+  drive_options.truth_objects = !o.no_truth;
   if (!o.store_dir.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(o.store_dir, ec);
@@ -341,6 +349,9 @@ int main(int argc, char** argv) {
                  "physics time per wall time, 0.001..1000: axis motion, control cycles and homing run this much "
                  "faster; CAN timing (heartbeats, SDO timeouts, PDO timers) stays real-time")
       ->capture_default_str();
+  app.add_flag("--no-truth", o.no_truth,
+               "leave out 0x4000 \"Simulation only: axis truth\" (true angle, homing error): the drives then "
+               "look like real ones on the bus, and their EDS has no such object");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error or off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();
