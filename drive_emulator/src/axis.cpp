@@ -293,15 +293,26 @@ void Axis::scan_piece(const MotionSegment& segment, double t_begin, double t_end
   }
 }
 
+std::int64_t Axis::latched_count(double x, int direction) const {
+  return static_cast<std::int64_t>(count_entered(x, direction) - origin_floor_) + count_jump_;
+}
+
 void Axis::emit(std::vector<EdgeEvent>& events, double t, Signal signal, bool level,
                 int direction, double x, double velocity) {
-  events.push_back(EdgeEvent{time_of(t), signal, level, direction, count_of(x), velocity});
+  // The hardware latch (index, touch probe, home and limit inputs) holds the
+  // count of the quadrature state the encoder enters at the edge. Moving -
+  // that is not floor(x) when the edge lies on a count boundary: the one-count
+  // gated index's leading edge moving - is its upper end a_k + 1, where
+  // floor() would give the state just left, one count above the index's own
+  // (a gated Z, ANDed with A and B to one quadrature state, latches that
+  // state's count whichever way the shaft turns).
+  events.push_back(EdgeEvent{time_of(t), signal, level, direction, latched_count(x, direction), velocity});
   if (signal == Signal::IndexPulse && level) {
     check_index(events.back().count);
   }
   if (logger_ && logger_->should_log(spdlog::level::trace)) {
     logger_->trace("axis edge {} -> {} at count {} moving {} ({:.1f} counts/s)", to_string(signal),
-                   level ? 1 : 0, count_of(x), direction, velocity);
+                   level ? 1 : 0, events.back().count, direction, velocity);
   }
 }
 

@@ -10,6 +10,8 @@
 #include <stdexcept>
 
 #include "cia402/objects.hpp"
+#include "emulator/axis.hpp"
+#include "emulator/homing_method.hpp"
 #include "kinematics/forward.hpp"
 #include "kinematics/trajectory.hpp"
 #include "master/homing_plan.hpp"
@@ -103,6 +105,26 @@ Spread spread_of(std::vector<double> values) {
   return s;
 }
 
+SignedStats signed_stats_of(const std::vector<double>& values) {
+  SignedStats s;
+  s.n = values.size();
+  if (values.empty())
+    return s;
+  double sum = 0.0;
+  double sum_abs = 0.0;
+  s.min = values.front();
+  s.max = values.front();
+  for (const double v : values) {
+    sum += v;
+    sum_abs += std::abs(v);
+    s.min = std::min(s.min, v);
+    s.max = std::max(s.max, v);
+  }
+  s.mean = sum / static_cast<double>(values.size());
+  s.mean_abs = sum_abs / static_cast<double>(values.size());
+  return s;
+}
+
 std::uint64_t cycle_seed(std::uint64_t seed, emulator::SwitchType type, int cycle) {
   return splitmix64(splitmix64(seed ^ (static_cast<std::uint64_t>(type) << 56)) + static_cast<std::uint64_t>(cycle));
 }
@@ -122,8 +144,10 @@ emulator::RobotSetup strategy_setup(const emulator::RobotSetup& robot, emulator:
     const bool index_step = strategy == Strategy::SwitchIndex || strategy == Strategy::TouchProbe;
     const auto method = static_cast<std::int8_t>(index_step ? index_method : index_method + kSwitchOnlyMethodStep);
     // The home point reads its true angle: the nominal switch edge; the index
-    // at 0 (HOME) for switch + index; for the AND gate the first index pulse
-    // inside the switch (where its output first turns on), one period from HOME.
+    // at 0 (HOME) for switch + index; for the AND gate the count the encoder
+    // enters where the gated input closes moving Df: at the far end of the
+    // first index pulse inside the switch (one period from HOME), which the
+    // axis leaves into the count above it moving +, below it moving -.
     std::int32_t offset = 0;
     if (strategy == Strategy::SwitchOnly) {
       offset = static_cast<std::int32_t>(std::llround(nominal_release_rad(axis) * axis.counts_per_output_rad()));
@@ -131,7 +155,10 @@ emulator::RobotSetup strategy_setup(const emulator::RobotSetup& robot, emulator:
       const double period = axis.index_period_counts();
       const double edge = axis.home.edge_rad * axis.counts_per_output_rad() / period;
       const bool positive = axis.home.geometry == emulator::HomeSwitchGeometry::Positive;
-      offset = static_cast<std::int32_t>(std::llround((positive ? std::ceil(edge) : std::floor(edge)) * period));
+      const double index = (positive ? std::ceil(edge) : std::floor(edge)) * period;
+      const int df = emulator::homing_method_info(method)->final_direction;
+      const double far_end = df > 0 ? index + axis.encoder.index_width_counts : index;
+      offset = static_cast<std::int32_t>(std::llround(emulator::count_entered(far_end, df)));
     }
     drive.settings.homing.method = method;
     drive.settings.homing.home_offset = offset;
@@ -228,6 +255,8 @@ CycleResult run_cycle(const emulator::RobotSetup& robot, const kinematics::Robot
       continue;
     }
     out.complete = true;
+    if (const auto method = emulator::homing_method_info(setup.drives[i].settings.homing.method))
+      out.final_direction = method->final_direction;
     emulator::EmulatedDrive& drive = world.robot.drive(node);
     out.error_rad = detail::believed_minus_true_rad(drive);
     out.error_counts = out.error_rad * drive.setup().axis.counts_per_output_rad();
@@ -262,6 +291,7 @@ Summary summarize(const std::vector<CycleResult>& cycles, const emulator::RobotS
   std::vector<double> urad;
   std::vector<double> um;
   std::array<std::vector<double>, kAxes> per_axis;
+  std::array<std::vector<double>, 2> per_direction;
   std::vector<double> tool;
   std::array<std::vector<double>, kPoints> per_point;
   double sum = 0.0;
@@ -281,6 +311,8 @@ Summary summarize(const std::vector<CycleResult>& cycles, const emulator::RobotS
       urad.push_back(a.error_rad * 1e6);
       um.push_back(a.error_rad * axis.lever_radius_m * 1e6);
       per_axis[i].push_back(a.error_counts);
+      if (a.final_direction != 0)
+        per_direction[direction_slot(a.final_direction)].push_back(a.error_counts);
       sum += a.error_counts;
       sum2 += a.error_counts * a.error_counts;
       if (std::abs(a.error_counts) >= 0.5 * axis.index_period_counts())
@@ -298,8 +330,12 @@ Summary summarize(const std::vector<CycleResult>& cycles, const emulator::RobotS
   s.joint_error_counts = spread_of(counts);
   s.joint_error_urad = spread_of(urad);
   s.joint_error_um = spread_of(um);
-  for (std::size_t i = 0; i < per_axis.size(); ++i)
+  for (std::size_t i = 0; i < per_axis.size(); ++i) {
     s.per_axis_counts[i] = spread_of(per_axis[i]);
+    s.per_axis_signed[i] = signed_stats_of(per_axis[i]);
+  }
+  for (std::size_t d = 0; d < per_direction.size(); ++d)
+    s.per_direction[d] = signed_stats_of(per_direction[d]);
   if (!counts.empty()) {
     const double n = static_cast<double>(counts.size());
     s.joint_error_sigma_counts = std::sqrt(std::max(0.0, sum2 / n - (sum / n) * (sum / n)));

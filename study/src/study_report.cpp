@@ -39,6 +39,28 @@ nlohmann::json spread_json(const Spread& s) {
   return {{"mean", s.mean}, {"p99", s.p99}, {"max", s.max}, {"n", s.n}};
 }
 
+nlohmann::json signed_json(const SignedStats& s) {
+  return {{"n", s.n}, {"mean", s.mean}, {"mean_abs", s.mean_abs}, {"min", s.min}, {"max", s.max}};
+}
+
+std::string signed_row(const Summary& s, const std::string& axis, const std::string& direction,
+                       const SignedStats& st) {
+  return fmt::format("{:<20} {:<13} {:<4} {:>3} {:>6} {:>8.4f} {:>8.4f} {:>8.4f} {:>8.4f}\n",
+                     emulator::to_string(s.switch_type), to_string(s.strategy), axis, direction, st.n, st.mean,
+                     st.mean_abs, st.min, st.max);
+}
+
+const char* direction_text(int direction) { return direction > 0 ? "+" : (direction < 0 ? "-" : "?"); }
+
+// The final direction of axis `i` in a block's cycles (the same in every cycle: it is the configured method's).
+int axis_direction(const StudyResult& result, const Summary& s, std::size_t i) {
+  for (const CycleResult& c : result.cycles) {
+    if (c.switch_type == s.switch_type && c.strategy == s.strategy && c.axes[i].final_direction != 0)
+      return c.axes[i].final_direction;
+  }
+  return 0;
+}
+
 bool gnuplot_on_path() {
   return std::system("command -v gnuplot >/dev/null 2>&1") == 0;  // NOLINT: a fixed command
 }
@@ -135,6 +157,22 @@ std::string summary_text(const StudyResult& result, const PaperTableCheck& paper
         s.tool_error_mm.max / kMillimetresPerInch, s.neighbour_pulse, s.index_warnings);
   }
   out += "\n(slip: axes homed one index period or more off; warn: the master's index-distance warning fired)\n\n";
+  out += "Joint error per axis and per direction of the final approach (dir: the method's Df, the direction of the\n"
+         "index crossing), signed, believed - true in counts. Homed on the index the model leaves floor(x) - x, in\n"
+         "(-1, 0]: mean -1/2, mean |e| 1/2 (the index edges lie on count boundaries), the same in both directions.\n";
+  out += fmt::format("{:<20} {:<13} {:<4} {:>3} {:>6} {:>8} {:>8} {:>8} {:>8}\n", "switch", "strategy", "axis", "dir",
+                     "n", "mean", "mean|e|", "min", "max");
+  for (const Summary& s : result.summaries) {
+    for (std::size_t i = 0; i < s.per_axis_signed.size(); ++i) {
+      if (s.per_axis_signed[i].n == 0)
+        continue;
+      out += signed_row(s, fmt::format("j{}", i + 1), direction_text(axis_direction(result, s, i)),
+                        s.per_axis_signed[i]);
+    }
+    out += signed_row(s, "all", "-", s.per_direction[direction_slot(-1)]);
+    out += signed_row(s, "all", "+", s.per_direction[direction_slot(+1)]);
+  }
+  out += "\n";
   out += "Improvement over switch only (mean tool error), beside the paper's conclusion:\n";
   for (const emulator::SwitchType type : result.options.switch_types) {
     for (const Strategy strategy : result.options.strategies) {
@@ -198,7 +236,10 @@ void write_cycles_csv(const std::filesystem::path& file, const StudyResult& resu
   std::ofstream out = open_for_writing(file);
   out << "switch_type,strategy,cycle,seed,complete,simulated_s";
   for (int i = 1; i <= kAxes; ++i)
-    out << fmt::format(",j{0}_error_counts,j{0}_error_encoder_counts,j{0}_error_rad,j{0}_index_distance,j{0}_index_warning", i);
+    out << fmt::format(
+        ",j{0}_error_counts,j{0}_error_encoder_counts,j{0}_error_rad,j{0}_index_distance,j{0}_index_warning,"
+        "j{0}_direction",
+        i);
   for (const auto& point : kinematics::paper_trajectory())
     out << fmt::format(",{0}_dx_mm,{0}_dy_mm,{0}_dz_mm,{0}_error_mm", point.name);
   out << '\n';
@@ -206,9 +247,9 @@ void write_cycles_csv(const std::filesystem::path& file, const StudyResult& resu
     out << fmt::format("{},{},{},{},{},{:.6f}", emulator::to_string(c.switch_type), to_string(c.strategy), c.cycle,
                        c.seed, c.complete ? 1 : 0, c.simulated_s);
     for (const AxisOutcome& a : c.axes) {
-      out << fmt::format(",{:.4f},{},{:.9e},{},{}", a.error_counts, a.error_encoder_counts, a.error_rad,
+      out << fmt::format(",{:.4f},{},{:.9e},{},{},{}", a.error_counts, a.error_encoder_counts, a.error_rad,
                          a.index_distance ? fmt::format("{}", *a.index_distance) : std::string{},
-                         a.index_warning ? 1 : 0);
+                         a.index_warning ? 1 : 0, a.final_direction);
     }
     for (std::size_t k = 0; k < static_cast<std::size_t>(kPoints); ++k) {
       out << fmt::format(",{:.6e},{:.6e},{:.6e},{:.6e}", c.tool_error_mm[k][0], c.tool_error_mm[k][1],
@@ -239,6 +280,16 @@ void write_summary_json(const std::filesystem::path& file, const StudyResult& re
     b["failed_cycles"] = s.failed_cycles;
     b["joint_error_counts"] = spread_json(s.joint_error_counts);
     b["joint_error_sigma_counts"] = s.joint_error_sigma_counts;
+    nlohmann::json axes = nlohmann::json::array();
+    for (std::size_t i = 0; i < s.per_axis_signed.size(); ++i) {
+      nlohmann::json a = signed_json(s.per_axis_signed[i]);
+      a["axis"] = i + 1;
+      a["final_direction"] = axis_direction(result, s, i);
+      axes.push_back(a);
+    }
+    b["joint_error_counts_per_axis"] = axes;
+    b["joint_error_counts_per_direction"] = {{"negative", signed_json(s.per_direction[direction_slot(-1)])},
+                                             {"positive", signed_json(s.per_direction[direction_slot(+1)])}};
     b["joint_error_urad"] = spread_json(s.joint_error_urad);
     b["joint_error_um_at_lever"] = spread_json(s.joint_error_um);
     b["tool_error_mm"] = spread_json(s.tool_error_mm);

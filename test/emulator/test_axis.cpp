@@ -2,6 +2,7 @@
 // index pulses, switch hysteresis and repeatability, end stops.
 
 #include <algorithm>
+#include <iterator>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -99,6 +100,41 @@ TEST_CASE("Edges and latches do not depend on the step size", "[axis]") {
     CHECK(coarse[i].count == fine[i].count);
     CHECK(std::abs((coarse[i].time - fine[i].time).count()) <= 1);  // ns rounding
   }
+}
+
+TEST_CASE("The gated index latches its own count moving + and moving -: every latch is the state entered",
+          "[axis]") {
+  // count_entered: moving + floor(x); moving - the state below x, which
+  // differs from floor(x) only on a count boundary.
+  CHECK(count_entered(5.3, +1) == 5.0);
+  CHECK(count_entered(5.3, -1) == 5.0);
+  CHECK(count_entered(5.0, +1) == 5.0);
+  CHECK(count_entered(5.0, -1) == 4.0);
+  CHECK(count_entered(-2.0, -1) == -3.0);
+
+  AxisConfig c;  // index angle 0, width 1 count: pulse k is exactly the state 16000 k
+  c.initial_position_rad = -100.3 / c.counts_per_output_rad();  // 100.3 counts below the index at 0
+  Axis axis(c);
+  const double origin = std::floor(-100.3);
+  const auto index_count = static_cast<std::int64_t>(0.0 - origin);  // the index's state, encoder frame
+  REQUIRE(axis.command_position(static_cast<double>(index_count) + 100.0, 4000.0, 100000.0, 100000.0));
+  std::vector<EdgeEvent> events;
+  axis.advance_to(canopen::TimePoint{1s}, events);
+  REQUIRE(axis.command_position(static_cast<double>(index_count) - 100.0, 4000.0, 100000.0, 100000.0));
+  axis.advance_to(canopen::TimePoint{2s}, events);
+
+  std::vector<EdgeEvent> index;
+  std::copy_if(events.begin(), events.end(), std::back_inserter(index),
+               [](const EdgeEvent& e) { return e.signal == Signal::IndexPulse; });
+  REQUIRE(index.size() == 4);
+  // Up: on at the pulse's lower end (its own state), off entering the state above.
+  CHECK((index[0].level && index[0].direction == +1 && index[0].count == index_count));
+  CHECK((!index[1].level && index[1].direction == +1 && index[1].count == index_count + 1));
+  // Down: on at its upper end, entering its own state again - the same count
+  // as moving up - and off entering the state below.
+  CHECK((index[2].level && index[2].direction == -1 && index[2].count == index_count));
+  CHECK((!index[3].level && index[3].direction == -1 && index[3].count == index_count - 1));
+  CHECK_FALSE(axis.encoder_error());
 }
 
 TEST_CASE("The encoder counts floor(true angle) and the index is one count wide per revolution",

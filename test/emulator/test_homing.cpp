@@ -480,8 +480,10 @@ TEST_CASE("The AND-wired home input makes switch-only methods home on an index p
     return fw.homing().measurement()->home_count;
   };
 
-  // The first index pulse inside the switch along the search, latched at its
-  // leading edge in Df.
+  // The first index pulse inside the switch along the search. The gated input
+  // rises and falls at its ends, on count boundaries; the latch holds the
+  // count the encoder enters there (count_entered): entering, the pulse's own
+  // count in both directions; leaving, the count beyond its far end in Df.
   AxisConfig c = homing_axis_config(m.geometry, start);
   const double k = c.counts_per_output_rad();
   const double origin = std::floor(c.initial_position_rad * k);
@@ -490,7 +492,8 @@ TEST_CASE("The AND-wired home input makes switch-only methods home on an index p
                            : c.home.edge_rad * k;
   const double window = search_positive ? std::ceil(entry / 16000.0) * 16000.0
                                         : std::floor(entry / 16000.0) * 16000.0;
-  const double expected = window + (m.final_direction < 0 ? 1.0 : 0.0) - origin;
+  const bool leaving = m.transition == FinalTransition::Leaving;
+  const double expected = window + (leaving ? m.final_direction : 0) - origin;
 
   std::vector<std::int64_t> gated;
   std::vector<std::int64_t> plain;
@@ -500,7 +503,7 @@ TEST_CASE("The AND-wired home input makes switch-only methods home on an index p
   }
   for (const std::int64_t h : gated) {
     INFO("expected " << expected << ", got " << h);
-    CHECK(std::abs(static_cast<double>(h) - expected) <= 1.0);
+    CHECK(static_cast<double>(h) == expected);
   }
   const auto [gmin, gmax] = std::minmax_element(gated.begin(), gated.end());
   const auto [pmin, pmax] = std::minmax_element(plain.begin(), plain.end());

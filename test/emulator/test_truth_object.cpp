@@ -86,8 +86,11 @@ TEST_CASE("0x4000 truth after homing, per method family: sub 4 = 0x6064 - sub 3,
     double start_deg;
     HomeInputWiring wiring = HomeInputWiring::SwitchOnly;
   };
-  const Case c = GENERATE(Case{1, 0.0}, Case{5, 45.0}, Case{8, 0.0}, Case{8, 40.0}, Case{34, 1.0},
-                          Case{17, 0.0}, Case{19, -30.0}, Case{21, 45.0}, Case{24, 40.0},
+  // Both final directions of every family: 1 / 2 (limit + index), 3 / 5 (half-range + index), 7 / 8 (cam +
+  // index), 33 / 34 (index only), 17, 19 / 21, 24 (switch only), 19 / 21 on the AND-gated input, 35, 37.
+  const Case c = GENERATE(Case{1, 0.0}, Case{2, 0.0}, Case{3, -30.0}, Case{3, 45.0}, Case{5, 45.0}, Case{7, 0.0},
+                          Case{8, 0.0}, Case{8, 40.0}, Case{33, 1.0}, Case{34, 1.0}, Case{17, 0.0}, Case{19, -30.0},
+                          Case{21, 45.0}, Case{24, 40.0}, Case{19, -30.0, HomeInputWiring::SwitchAndIndex},
                           Case{21, 45.0, HomeInputWiring::SwitchAndIndex}, Case{35, 5.3}, Case{37, 5.3});
   const std::uint64_t seed = GENERATE(1U, 5U);
   INFO("method " << int{c.method} << " from " << c.start_deg << " deg, wiring " << to_string(c.wiring) << ", seed "

@@ -3,10 +3,15 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <vector>
 
 #include "emulator/physics_config.hpp"
+#include "kinematics/forward.hpp"
 #include "kinematics/robot.hpp"
+#include "kinematics/trajectory.hpp"
 #include "study/accuracy_study.hpp"
 #include "study/hazard_sweep.hpp"
 #include "study/study_report.hpp"
@@ -32,37 +37,99 @@ study::StudyResult small_study(std::vector<SwitchType> types, std::vector<Strate
   return study::run_study(paper_robot_setup(), kinematics::paper_robot(), options);
 }
 
-}  // namespace
-
-TEST_CASE("study: switch + index homing lands within one count of the index, every axis", "[study][homing]") {
-  const std::uint64_t seed = 11;
-  INFO("seed " << seed);
-  const auto result = small_study({SwitchType::MicroSwitch}, {Strategy::SwitchIndex}, 4, seed);
-  for (const study::CycleResult& c : result.cycles) {
-    INFO("cycle " << c.cycle);
-    REQUIRE(c.complete);
-    for (const study::AxisOutcome& a : c.axes) {
-      // Whole counts: within one of the count the encoder shows at the true home.
-      CHECK(std::abs(a.error_encoder_counts) <= 1);
-      CHECK(std::abs(a.error_counts) < 2.0);
-      CHECK_FALSE(a.index_warning);
+// The largest tool error over HOME..P10 that joint errors in (-1, 0] counts
+// can give (|FK(q - e) - FK(q)| is convex in e: its maximum over the box is at
+// a corner). The issue's 4 um is not this: see the test below.
+double worst_one_count_tool_error_mm(const emulator::RobotSetup& setup, const kinematics::Robot& arm) {
+  const double mm = kinematics::millimetres_per(arm.unit);
+  double worst = 0.0;
+  for (const kinematics::TrajectoryPoint& point : kinematics::paper_trajectory()) {
+    const Eigen::Vector3d p0 = kinematics::fk_dh(arm.dh, point.joints).block<3, 1>(0, 3);
+    for (unsigned corner = 0; corner < (1U << study::kAxes); ++corner) {
+      kinematics::JointVector e = kinematics::JointVector::Zero();
+      for (int i = 0; i < study::kAxes; ++i) {
+        if ((corner >> static_cast<unsigned>(i) & 1U) != 0)
+          e[i] = -1.0 / setup.drives[static_cast<std::size_t>(i)].axis.counts_per_output_rad();
+      }
+      const Eigen::Vector3d p = kinematics::fk_dh(arm.dh, point.joints - e).block<3, 1>(0, 3);
+      worst = std::max(worst, (p - p0).norm() * mm);
     }
-    // Within a count on every joint, the tool moves well under a micrometre... times the arm.
-    for (const double e : c.tool_error_norm_mm)
-      CHECK(e < 0.01);
   }
+  return worst;
 }
 
-TEST_CASE("study: the AND-wired home input makes the switch-only method home on the index", "[study][homing]") {
-  const std::uint64_t seed = 12;
-  INFO("seed " << seed);
-  const auto result = small_study({SwitchType::MicroSwitch}, {Strategy::AndWired}, 3, seed);
+// Issue 14, point 4: homed on the index (drive method 3 / 5, the AND-gated
+// input with 19 / 21, or the master's touch probe), an axis believes floor(x)
+// while it truly stands at x (counts from HOME): believed - true is the
+// encoder's quantisation, in (-1, 0], whichever way the final approach crossed
+// the index (nodes 1, 4, 5 home moving -, nodes 2, 3 moving +). A one-count
+// latch bias by direction (the model's old index latch moving -, or the AND
+// gate's home taken at the pulse's own count) puts one direction's errors in
+// (-2, -1] and fails every check here.
+void check_no_direction_bias(Strategy strategy, std::uint64_t seed) {
+  constexpr int kCycles = 20;  // per switch type: 300 joint errors per strategy, 180 moving -, 120 moving +
+  INFO("strategy " << study::to_string(strategy) << ", seed " << seed);
+  const auto result = small_study({SwitchType::MicroSwitch, SwitchType::InductiveProximity, SwitchType::Optical},
+                                  {strategy}, kCycles, seed);
+  std::array<std::vector<double>, 2> by_direction;
+  double tool_max = 0.0;
   for (const study::CycleResult& c : result.cycles) {
-    INFO("cycle " << c.cycle);
+    INFO(emulator::to_string(c.switch_type) << " cycle " << c.cycle);
     REQUIRE(c.complete);
-    for (const study::AxisOutcome& a : c.axes)
-      CHECK(std::abs(a.error_encoder_counts) <= 1);
+    for (std::size_t i = 0; i < c.axes.size(); ++i) {
+      const study::AxisOutcome& a = c.axes[i];
+      INFO("j" << i + 1 << " (final direction " << a.final_direction << "): " << a.error_counts << " counts");
+      // The integer part is exact: the drive latched the index's own count.
+      CHECK(a.error_encoder_counts == 0);
+      CHECK(a.error_counts <= 0.0);
+      CHECK(a.error_counts > -1.0);
+      REQUIRE(std::abs(a.final_direction) == 1);
+      by_direction[study::direction_slot(a.final_direction)].push_back(a.error_counts);
+    }
+    for (const double e : c.tool_error_norm_mm)
+      tool_max = std::max(tool_max, e);
   }
+  // The summary's per-direction statistics are those of the cycles.
+  for (const study::Summary& s : result.summaries) {
+    INFO(emulator::to_string(s.switch_type));
+    CHECK(s.per_direction[0].n == 3U * kCycles);
+    CHECK(s.per_direction[1].n == 2U * kCycles);
+    CHECK(s.per_direction[0].max <= 0.0);
+    CHECK(s.per_direction[1].min > -1.0);
+  }
+  const study::SignedStats negative = study::signed_stats_of(by_direction[0]);
+  const study::SignedStats positive = study::signed_stats_of(by_direction[1]);
+  INFO("moving -: n " << negative.n << ", mean " << negative.mean << "; moving +: n " << positive.n << ", mean "
+                      << positive.mean);
+  // Both directions: the same mean within 0.1 count (the two sample means
+  // scatter by 0.29 / sqrt(n) each: 0.034 for the difference; a bias is 1).
+  CHECK(std::abs(negative.mean - positive.mean) < 0.1);
+  CHECK(negative.mean_abs == -negative.mean);  // one sign: every error <= 0
+  // Not pinned here: the issue's mean |e| in [1/3, 1/2]. The model's
+  // expectation is 1/2 exactly (uniform in (-1, 0]), so a sample mean is as
+  // often above the bound as below it; the 1000-cycle study reports it.
+  // Nor the issue's 4 um of tool error: with every joint error of one sign
+  // the worst case is all five at -1 count (4.7 um at HOME), which 1000
+  // cycles come close to. Pinned: what (-1, 0] on every joint allows.
+  CHECK(tool_max <= worst_one_count_tool_error_mm(paper_robot_setup(), kinematics::paper_robot()));
+}
+
+}  // namespace
+
+TEST_CASE("study: switch + index homing has no direction bias - every joint error in (-1, 0], both directions alike",
+          "[study][homing]") {
+  check_no_direction_bias(Strategy::SwitchIndex, 11);
+}
+
+TEST_CASE("study: the AND-wired home input has no direction bias - every joint error in (-1, 0], both directions "
+          "alike",
+          "[study][homing]") {
+  check_no_direction_bias(Strategy::AndWired, 12);
+}
+
+TEST_CASE("study: touch-probe homing has no direction bias - every joint error in (-1, 0], both directions alike",
+          "[study][homing]") {
+  check_no_direction_bias(Strategy::TouchProbe, 16);
 }
 
 TEST_CASE("study: switch-only homing spreads as the configured switch model says", "[study][homing]") {
@@ -97,8 +164,8 @@ TEST_CASE("study: switch-only homing spreads as the configured switch model says
     const double sigma_um = s.joint_error_sigma_counts * one_count_um;
     CHECK(sigma_um > 0.65 * c.repeatability_m * 1e6 / 3.0);
     CHECK(sigma_um < 1.35 * c.repeatability_m * 1e6 / 3.0);
-    // The index removes it.
-    CHECK(summary(type, Strategy::SwitchIndex).joint_error_counts.max < 2.0);
+    // The index removes it: what is left is under a count.
+    CHECK(summary(type, Strategy::SwitchIndex).joint_error_counts.max < 1.0);
     CHECK(summary(type, Strategy::SwitchIndex).tool_error_mm.mean < 0.1 * s.tool_error_mm.mean);
   }
   // Direction: the micro switch is worse than the optical switch.

@@ -12,10 +12,15 @@
 // output angle 0); the truth accessors report it in SI on the output shaft.
 //
 // Sensors. Encoder count = floor(true motor angle in counts) − its value at
-// power-on. Index pulse: active on motor angles [a_k, a_k + w) with
-// a_k = index angle + k · 2π and w the index width. Switches: SwitchModel
-// (hysteresis, per-actuation error). The home input is the home switch, or the
-// home switch AND the index (HomeInputWiring::SwitchAndIndex).
+// power-on: count c is the quadrature state [c, c + 1). Index pulse: active on
+// motor angles [a_k, a_k + w) with a_k = index angle + k · 2π and w the index
+// width; with the defaults (index angle 0, w = 1 count) it is exactly one
+// quadrature state, its edges on count boundaries, as the gated index of the
+// paper's HEDS-9140 encoder. Switches: SwitchModel (hysteresis, per-actuation
+// error). The home input is the home switch, or the home switch AND the index
+// (HomeInputWiring::SwitchAndIndex). The count latched at an edge is the one
+// of the state entered (count_entered): the gated index latches its own count
+// in both directions.
 //
 // Events are exact: `advance_to` finds every signal edge between the previous
 // and the new time as a root of the quadratic motion, so edge times and the
@@ -138,8 +143,9 @@ class Axis {
   /// The encoder interface's index check (hardware, as a drive's encoder
   /// interface does it): every index pulse must come at the same count, modulo
   /// the counts per revolution, as the first one since power-on (or since
-  /// acknowledge_encoder_error()), within the index width + 1 count (the edge
-  /// seen moving the other way lies one width further). A pulse elsewhere
+  /// acknowledge_encoder_error()), within the index width + 1 count (moving
+  /// the other way the pulse begins at its other end: for the one-count gated
+  /// index the same count, for a wider one up to its width further). A pulse elsewhere
   /// latches the error: how many counts it was off (in -P/2..P/2). A jump of a
   /// multiple of P, or one below the tolerance, cannot be seen this way.
   std::optional<std::int64_t> encoder_error() const { return encoder_error_; }
@@ -186,6 +192,7 @@ class Axis {
   double seconds_of(canopen::TimePoint t) const;
   canopen::TimePoint time_of(double seconds) const;
   std::int64_t count_of(double x) const;
+  std::int64_t latched_count(double x, int direction) const;
   bool index_active_at(double x) const;
   bool home_input_level() const;
   void scan_piece(const MotionSegment& segment, double t_begin, double t_end, int direction,

@@ -23,11 +23,19 @@
 // the inactive side, reference section 2.2) in counts. Switch + index and the
 // touch probe home on the index at 0 degrees (HOME), 0x607C = 0. The AND gate
 // first opens at the first index pulse inside the switch (3.6 degrees from
-// HOME for the paper's placement): 0x607C = that index. Errors are then what
-// the paper measured: the switch's repeatability and the latch, not an offset.
+// HOME for the paper's placement); the switch-only method then homes where
+// the gated input closes again moving Df, at that pulse's far end, and latches
+// the count the encoder enters there: one count beyond the pulse's own, above
+// it moving + (0x607C = that index + 1), below it moving - (0x607C = that
+// index - 1). Errors are then what the paper measured: the switch's
+// repeatability and the latch, not an offset.
 //
 // Sign. joint error = believed - true (radians at the output; counts at the
-// motor, 16000 per motor revolution). The tool error at a point q (the joints
+// motor, 16000 per motor revolution). Homed on the index, an axis believes
+// floor(x) - home while it truly stands at x - home: the error is the
+// encoder's quantisation, in (-1, 0] counts, the same whichever way it last
+// crossed the index (mean -1/2, mean |e| 1/2: the index edges lie on count
+// boundaries, see emulator/axis.hpp). The tool error at a point q (the joints
 // the controller commands, i.e. believes) is FK(q - error) - FK(q): where the
 // tool is minus where the controller thinks it is.
 //
@@ -92,6 +100,10 @@ struct AxisOutcome {
   double error_rad = 0.0;       ///< believed - true, output rad
   bool index_warning = false;   ///< AxisHomeReport::index_distance->too_close
   std::optional<std::int64_t> index_distance;  ///< 0x2000:1, counts
+  /// Df of the axis's homing method (+1 / -1): the direction of the final
+  /// approach, i.e. of the index crossing (of the gated input's last edge for
+  /// the AND gate; the master's probe homing takes the configured method's).
+  int final_direction = 0;
 };
 
 struct CycleResult {
@@ -116,6 +128,19 @@ struct Spread {
 };
 Spread spread_of(std::vector<double> absolute_values);
 
+/// Signed statistics of joint errors (believed - true, counts).
+struct SignedStats {
+  std::size_t n = 0;
+  double mean = 0.0;
+  double mean_abs = 0.0;  ///< mean of |e|
+  double min = 0.0;
+  double max = 0.0;
+};
+SignedStats signed_stats_of(const std::vector<double>& values);
+
+/// Index of Summary::per_direction for a final direction (-1 -> 0, +1 -> 1).
+inline constexpr std::size_t direction_slot(int direction) { return direction > 0 ? 1 : 0; }
+
 struct Summary {
   emulator::SwitchType switch_type = emulator::SwitchType::MicroSwitch;
   Strategy strategy = Strategy::SwitchOnly;
@@ -125,6 +150,10 @@ struct Summary {
   Spread joint_error_urad;        ///< the same in microradians
   Spread joint_error_um;          ///< the same as travel at the switch lever (what the paper's 20-200 um are)
   std::array<Spread, kAxes> per_axis_counts{};
+  /// Joint error in counts, signed, per axis and per direction of the final
+  /// approach (AxisOutcome::final_direction; [0] moving -, [1] moving +).
+  std::array<SignedStats, kAxes> per_axis_signed{};
+  std::array<SignedStats, 2> per_direction{};
   double joint_error_sigma_counts = 0.0;  ///< standard deviation (signed), all axes
   Spread tool_error_mm;           ///< |tool error| over every point of every cycle
   std::array<Spread, kPoints> per_point_mm{};
