@@ -116,18 +116,17 @@ void check_no_direction_bias(Strategy strategy, std::uint64_t seed) {
 
 }  // namespace
 
-TEST_CASE("study: switch + index homing has no direction bias - every joint error in (-1, 0], both directions alike",
+TEST_CASE("study: switch + index homing has no direction bias - every joint error above -1 and at most 0 counts",
           "[study][homing]") {
   check_no_direction_bias(Strategy::SwitchIndex, 11);
 }
 
-TEST_CASE("study: the AND-wired home input has no direction bias - every joint error in (-1, 0], both directions "
-          "alike",
+TEST_CASE("study: the AND-wired home input has no direction bias - every joint error above -1 and at most 0 counts",
           "[study][homing]") {
   check_no_direction_bias(Strategy::AndWired, 12);
 }
 
-TEST_CASE("study: touch-probe homing has no direction bias - every joint error in (-1, 0], both directions alike",
+TEST_CASE("study: touch-probe homing has no direction bias - every joint error above -1 and at most 0 counts",
           "[study][homing]") {
   check_no_direction_bias(Strategy::TouchProbe, 16);
 }
