@@ -10,20 +10,12 @@
 # session; 1 otherwise; 124/125 when the VM itself fails.
 set -euo pipefail
 
-cd "$(dirname "$0")/.."
-root=$(pwd)
-build=$(realpath -m -- "${1:-$root/build/default}")
-vm="$root/../shared/tools/vcan-vm/run-in-vcan-vm"
+. "$(dirname "$0")/lib.sh"
+vcan_init vcan-home-all "$@"
 emulator="$build/drive_emulator/ds402-drive-emulator"
 master="$build/master/ds402-master"
 config="$root/examples/robot.toml"
-
-fail() { printf 'vcan-home-all: %s\n' "$*" >&2; exit 1; }
-[[ -x $vm ]] || fail "the vcan VM tool is missing: $vm (CI puts ../shared beside the clone)"
-for f in "$emulator" "$master" /usr/bin/candump; do
-  [[ -x $f ]] || fail "$f is missing: build first, and install can-utils"
-done
-export VCAN_VM_ACCEL=${VCAN_VM_ACCEL:-tcg}  # see .ci/vcan-tests.sh: the KVM path hangs on this host
+vcan_require "$emulator" "$master" /usr/bin/candump
 
 # Runs under busybox sh in the guest. Waits are bounded polls, not fixed sleeps.
 guest_script='
@@ -53,10 +45,13 @@ trap 'rm -f "$log"' EXIT
 set +e
 "$vm" --timeout 300 --copy "$emulator" --copy "$master" --copy "$config" --copy /usr/bin/candump \
   -- sh -c "$guest_script" "vcan-home-all" "$emulator" "$master" "$config" > "$log" 2>&1
+vm_status=$?
 grep -v '^@@log ' "$log"
-vm_status=${PIPESTATUS[0]}
 set -e
-[[ $vm_status == 124 || $vm_status == 125 ]] && { echo "vcan-home-all: the VM failed (exit $vm_status)"; exit "$vm_status"; }
+if vm_failed "$vm_status"; then
+  echo "vcan-home-all: the VM failed (exit $vm_status)"
+  exit "$vm_status"
+fi
 
 echo
 echo "== vcan-home-all summary: ds402-master home-all over SocketCAN vcan0, recorded by candump =="

@@ -10,20 +10,12 @@
 # Exit status: the script's (0 all homed, 1 not); 124/125 when the VM fails.
 set -euo pipefail
 
-cd "$(dirname "$0")/.."
-root=$(pwd)
-build=$(realpath -m -- "${1:-$root/build/default}")
-vm="$root/../shared/tools/vcan-vm/run-in-vcan-vm"
+. "$(dirname "$0")/lib.sh"
+vcan_init vcan-independent-master "$@"
 emulator="$build/drive_emulator/ds402-drive-emulator"
 master="$root/test/e2e/independent_master.sh"
 config="$root/examples/robot.toml"
-
-fail() { printf 'vcan-independent-master: %s\n' "$*" >&2; exit 1; }
-[[ -x $vm ]] || fail "the vcan VM tool is missing: $vm (CI puts ../shared beside the clone)"
-for f in "$emulator" /usr/bin/candump /usr/bin/cansend; do
-  [[ -x $f ]] || fail "$f is missing: build first, and install can-utils"
-done
-export VCAN_VM_ACCEL=${VCAN_VM_ACCEL:-tcg}  # see .ci/vcan-tests.sh: the KVM path hangs on this host
+vcan_require "$emulator" /usr/bin/candump /usr/bin/cansend
 
 # Runs under busybox sh in the guest.
 guest_script='

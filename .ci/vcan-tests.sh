@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # CI: the SocketCAN tests, for real, inside a throw-away VM that has vcan0 and
-# vcan1 (../shared/tools/vcan-vm/run-in-vcan-vm; the host kernel may have no
-# CAN at all). One VM boot runs, from an existing build:
+# vcan1 (../shared/tools/vcan-vm/run-in-vcan-vm, set up by .ci/lib.sh; the
+# host kernel may have no CAN at all). One VM boot runs, from an existing build:
 #   1. test_socketcan "~[interop]"  the SocketCanBus transport tests
 #   2. test_socketcan "[interop]"   the interop tests against the real can-utils
 #                                   (/usr/bin/candump and /usr/bin/cansend, copied in)
@@ -12,31 +12,13 @@
 # Needs: the build's test/canopen/test_socketcan, can-utils on the host, and
 # ../shared beside the clone. Exit status: 0 when both parts pass, else 1
 # (test failures) or the VM tool's own status (124 timeout, 125 VM failure).
-# VCAN_VM_ACCEL is passed to the VM tool; it defaults to tcg here (see below).
+# VCAN_VM_ACCEL is passed to the VM tool; it defaults to tcg (.ci/lib.sh says why).
 set -euo pipefail
 
-cd "$(dirname "$0")/.."
-root=$(git rev-parse --show-toplevel)
-if [[ $# -gt 0 ]]; then
-  build=$(cd "$OLDPWD" && realpath -m -- "$1")
-else
-  build="$root/build/default"
-fi
-vm="$(git rev-parse --show-toplevel)/../shared/tools/vcan-vm/run-in-vcan-vm"
+. "$(dirname "$0")/lib.sh"
+vcan_init vcan-tests "$@"
 test_bin="$build/test/canopen/test_socketcan"
-
-fail() { printf 'vcan-tests: %s\n' "$*" >&2; exit 1; }
-[[ -x $vm ]] || fail "the vcan VM tool is missing: $vm (CI puts ../shared beside the clone)"
-[[ -x $test_bin ]] || fail "no $test_bin: build first (cmake --build $build --target test_socketcan)"
-for tool in /usr/bin/candump /usr/bin/cansend; do
-  [[ -x $tool ]] || fail "$tool is missing: install can-utils (apt-get install can-utils)"
-done
-
-# Software emulation unless told otherwise: on nested-virtualisation hosts that
-# expose /dev/kvm, qemu's KVM path was seen to die at boot ("KVM internal
-# error ... emulation failure") and hang until the timeout; TCG is the
-# measured, reliable path (~4 s of boot).
-export VCAN_VM_ACCEL=${VCAN_VM_ACCEL:-tcg}
+vcan_require "$test_bin" /usr/bin/candump /usr/bin/cansend
 
 # The guest script: each part's Catch2 output, then a marker line with its
 # exit status for the summary. Runs under busybox sh in the guest.
@@ -89,7 +71,7 @@ echo "== vcan-tests summary (vcan VM, $(sed -n 's/^@@vcan-tests guest kernel //p
 ok=1
 part_summary transport || ok=0
 part_summary interop || ok=0
-if [[ $vm_status == 124 || $vm_status == 125 ]]; then
+if vm_failed "$vm_status"; then
   echo "  the VM itself failed (run-in-vcan-vm exit $vm_status; its messages are above)"
   exit "$vm_status"
 fi

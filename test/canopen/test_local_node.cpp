@@ -15,6 +15,7 @@
 #include "canopen/sim_bus.hpp"
 #include "canopen/sim_executor.hpp"
 #include "support/test_sink.hpp"
+#include "support/virtual_time.hpp"
 
 using namespace canopen;
 using namespace std::chrono_literals;
@@ -25,9 +26,7 @@ constexpr std::uint8_t kNode = 5;
 constexpr std::uint32_t kDeviceType = 0x0002'0192;  // CiA 402 servo drive
 constexpr TimePoint t0{};
 
-TimePoint at(Duration d) {
-  return t0 + d;
-}
+using test_support::at;
 std::int64_t us(Duration d) {
   return std::chrono::duration_cast<std::chrono::microseconds>(d).count();
 }

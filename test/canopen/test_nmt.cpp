@@ -13,6 +13,7 @@
 #include "canopen/nmt.hpp"
 #include "canopen/nmt_master.hpp"
 #include "canopen/nmt_slave.hpp"
+#include "support/frame_matchers.hpp"
 #include "support/test_sink.hpp"
 
 using namespace canopen;
@@ -355,15 +356,15 @@ TEST_CASE("CiA 301 §7.2.8.3.1: NMT master command frames are byte-exact", "[nmt
   CHECK(master.reset_node(127, q));
   CHECK(master.reset_communication(1, q));
   CHECK(master.command(NmtCommand::Start, kNmtAllNodes, q));
-  const std::vector<std::vector<std::uint8_t>> expected{{0x01, 0x05}, {0x02, 0x05}, {0x80, 0x00},
-                                                        {0x81, 0x7F}, {0x82, 0x01}, {0x01, 0x00}};
-  REQUIRE(q.frames.size() == expected.size());
-  for (std::size_t i = 0; i < expected.size(); ++i) {
-    INFO("frame " << i);
-    CHECK(q.frames[i].id == 0x000);
-    CHECK(q.frames[i].flags == 0);
-    CHECK(bytes_of(q.frames[i]) == expected[i]);
-  }
+  // CiA 301 §7.2.8.3.1: COB-ID 0x000, byte 0 the command specifier, byte 1 the node-ID.
+  using test_support::IsFrame;
+  REQUIRE(q.frames.size() == 6);
+  CHECK_THAT(q.frames[0], IsFrame(0x000, {0x01, 0x05}));
+  CHECK_THAT(q.frames[1], IsFrame(0x000, {0x02, 0x05}));
+  CHECK_THAT(q.frames[2], IsFrame(0x000, {0x80, 0x00}));
+  CHECK_THAT(q.frames[3], IsFrame(0x000, {0x81, 0x7F}));
+  CHECK_THAT(q.frames[4], IsFrame(0x000, {0x82, 0x01}));
+  CHECK_THAT(q.frames[5], IsFrame(0x000, {0x01, 0x00}));
 }
 
 TEST_CASE("NMT master refuses a node-ID above 127 and says why", "[nmt]") {

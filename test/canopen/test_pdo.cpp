@@ -11,6 +11,7 @@
 #include "canopen/rpdo.hpp"
 #include "canopen/tpdo.hpp"
 #include "support/test_sink.hpp"
+#include "support/virtual_time.hpp"
 
 using namespace canopen;
 using namespace std::chrono_literals;
@@ -20,9 +21,7 @@ namespace {
 constexpr std::uint8_t kNode = 5;
 constexpr TimePoint t0{};
 
-TimePoint at(Duration d) {
-  return t0 + d;
-}
+using test_support::at;
 
 /// A slave's communication objects plus a few application objects.
 struct Dictionary {

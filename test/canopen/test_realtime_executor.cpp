@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "canopen/realtime_executor.hpp"
+#include "support/fake_bus.hpp"
 
 using namespace canopen;
 using namespace std::chrono_literals;
@@ -75,32 +76,7 @@ class SocketPairBus final : public Bus {
 };
 
 // An fd-less bus (like sim:): it announces frames through the ready handler.
-class ReadyHandlerBus final : public Bus {
- public:
-  void inject(const Frame& f) {
-    rx_.push_back(f);
-    if (rx_.size() == 1 && ready_)
-      ready_();
-  }
-  std::error_code send(const Frame&) override { return {}; }
-  std::optional<RxFrame> receive() override {
-    if (rx_.empty())
-      return std::nullopt;
-    RxFrame r{rx_.front(), {}};
-    rx_.pop_front();
-    return r;
-  }
-  void set_ready_handler(std::function<void()> h) override { ready_ = std::move(h); }
-  std::error_code set_filters(std::span<const Filter>) override { return {}; }
-  bool fd_capable() const noexcept override { return false; }
-  std::string interface_name() const override { return "ready0"; }
-  BusCounters counters() const override { return {}; }
-  bool has_handler() const { return static_cast<bool>(ready_); }
-
- private:
-  std::deque<Frame> rx_;
-  std::function<void()> ready_;
-};
+using test_support::HandFedBus;
 
 RealTimeExecutor* g_signal_target = nullptr;
 extern "C" void stop_on_signal(int) {
@@ -297,7 +273,7 @@ TEST_CASE("RealTimeExecutor delivers a watched fd bus's frames in order", "[exec
 
 TEST_CASE("RealTimeExecutor drains an fd-less bus through its ready handler", "[executor]") {
   RealTimeExecutor ex;
-  ReadyHandlerBus bus;
+  HandFedBus bus;
   std::vector<std::uint32_t> ids;
   ex.watch(bus, [&](const RxFrame& rx) {
     ids.push_back(rx.frame.id);

@@ -8,15 +8,14 @@
 #include "canopen/service_driver.hpp"
 #include "canopen/sim_bus.hpp"
 #include "support/test_sink.hpp"
+#include "support/virtual_time.hpp"
 
 using namespace canopen;
 using namespace std::chrono_literals;
 
 namespace {
 
-TimePoint at(Duration d) {
-  return TimePoint{d};
-}
+using test_support::at;
 
 // A scriptable engine that records how it was called.
 class FakeService final : public Service {

@@ -12,15 +12,14 @@
 #include <vector>
 
 #include "canopen/sim_bus.hpp"
+#include "support/virtual_time.hpp"
 
 using namespace canopen;
 using namespace std::chrono_literals;
 
 namespace {
 
-TimePoint at(Duration d) {
-  return TimePoint{d};
-}
+using test_support::at;
 
 std::vector<std::uint8_t> ascii_bits(std::string_view s) {
   std::vector<std::uint8_t> bits;

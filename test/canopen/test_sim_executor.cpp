@@ -8,44 +8,17 @@
 #include <vector>
 
 #include "canopen/sim_executor.hpp"
+#include "support/fake_bus.hpp"
+#include "support/virtual_time.hpp"
 
 using namespace canopen;
 using namespace std::chrono_literals;
 
 namespace {
 
-TimePoint at(Duration d) {
-  return TimePoint{d};
-}
+using test_support::at;
 
-// An fd-less bus the test feeds by hand.
-class HandFedBus final : public Bus {
- public:
-  void inject(const Frame& f) {
-    rx_.push_back(f);
-    if (rx_.size() == 1 && ready_)
-      ready_();
-  }
-  std::error_code send(const Frame&) override { return {}; }
-  std::optional<RxFrame> receive() override {
-    if (rx_.empty())
-      return std::nullopt;
-    RxFrame r{rx_.front(), {}};
-    rx_.pop_front();
-    return r;
-  }
-  void set_ready_handler(std::function<void()> h) override { ready_ = std::move(h); }
-  std::error_code set_filters(std::span<const Filter>) override { return {}; }
-  bool fd_capable() const noexcept override { return false; }
-  std::string interface_name() const override { return "hand0"; }
-  BusCounters counters() const override { return {}; }
-  std::size_t queued() const { return rx_.size(); }
-  bool has_handler() const { return static_cast<bool>(ready_); }
-
- private:
-  std::deque<Frame> rx_;
-  std::function<void()> ready_;
-};
+using test_support::HandFedBus;  // an fd-less bus the test feeds by hand
 
 class FdBus final : public Bus {
  public:
