@@ -33,6 +33,8 @@ find_package(CLI11 2.1 REQUIRED CONFIG)
 find_package(nlohmann_json 3.10 REQUIRED CONFIG)
 find_package(tomlplusplus 3 REQUIRED CONFIG)
 
+add_subdirectory(config)
+add_subdirectory(cia402)
 add_subdirectory(canopen)
 add_subdirectory(kinematics)
 add_subdirectory(drive_emulator)

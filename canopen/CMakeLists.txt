@@ -60,4 +60,3 @@ target_link_libraries(canopen
 ds402_program(NAME ds402-can
   SOURCES tools/ds402_can.cpp
   LIBRARIES ds402::canopen CLI11::CLI11)
-add_subdirectory(cia402)

@@ -1,15 +1,17 @@
-# cia402: the words of the CiA 402 drive profile (object indices, controlword,
-# statusword, drive states), shared by the drive emulator and the master. It
-# lives beside the CiA 301 stack as CANopenNode keeps its profiles (304/, 305/)
-# beside 301/; the canopen library itself does not depend on it.
+# cia402: the words of the CiA 402 drive profile (IEC 61800-7-201/-301) that the
+# drive emulator and the master both derive from: object indices, controlword
+# commands and statusword bits, drive states, the homing method table, touch
+# probe and digital input bits, device and homing error codes; and the robot
+# configuration's shared part (axes, node-IDs, homing settings). It does not
+# depend on the CiA 301 stack (canopen/), nor canopen on it.
 
 ds402_library(NAME cia402)
 
 target_sources(cia402 PRIVATE
   src/drive_state.cpp
-  src/config_table.cpp
   src/robot_config.cpp
   src/homing_errors.cpp
+  src/homing_method.cpp
 )
 
-target_link_libraries(cia402 PUBLIC tomlplusplus::tomlplusplus PRIVATE fmt::fmt)
+target_link_libraries(cia402 PUBLIC ds402::config PRIVATE fmt::fmt)

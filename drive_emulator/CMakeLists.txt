@@ -11,7 +11,6 @@ target_sources(drive_emulator PRIVATE
   src/axis.cpp
 
   # firmware: CiA 402 homing procedure, touch probes, control cycle
-  src/homing_method.cpp
   src/homing_engine.cpp
   src/touch_probe.cpp
   src/drive_firmware.cpp

@@ -1,5 +1,6 @@
 # kinematics: FK / IK / Jacobian / error propagation for the paper's 5-DOF robot, on Eigen.
-# Stands alone: it depends on nothing else in the project.
+# Stands alone: of the project it uses only the configuration reader (config/),
+# never the CANopen libraries.
 
 ds402_library(NAME kinematics)
 
@@ -20,7 +21,8 @@ target_sources(kinematics PRIVATE
 
 target_link_libraries(kinematics
   PUBLIC Eigen3::Eigen
-  PRIVATE tomlplusplus::tomlplusplus fmt::fmt)
+  PUBLIC ds402::config
+  PRIVATE fmt::fmt)
 
 # The robot configuration the program reads when --config is not given.
 set(DS402_KINEMATICS_DEFAULT_CONFIG "${PROJECT_SOURCE_DIR}/examples/robot.toml")

@@ -10,7 +10,9 @@ if(DS402_BUILD_TESTS)
   add_library(ds402_catch_main STATIC support/catch_main.cpp)
   target_link_libraries(ds402_catch_main PUBLIC Catch2::Catch2)
 
-  # Helpers every test may use: the capturing log sink, frame matchers.
+  # Helpers every test may use (support/): the capturing log sink, virtual time
+  # (at), the hand-fed bus, frame matchers, and config_error_of for the
+  # configuration readers.
   add_library(ds402_test_support INTERFACE)
   target_include_directories(ds402_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(ds402_test_support INTERFACE ds402_catch_main spdlog::spdlog)

@@ -75,4 +75,18 @@ std::uint16_t controlword_for(DriveCommand c) {
   return 0;
 }
 
+bool is_command(std::uint16_t cw, DriveCommand c) {
+  switch (c) {
+    case DriveCommand::Shutdown: return (cw & 0x87) == 0x06;
+    case DriveCommand::SwitchOn:
+    case DriveCommand::DisableOperation: return (cw & 0x8F) == 0x07;
+    case DriveCommand::SwitchOnAndEnable:
+    case DriveCommand::EnableOperation: return (cw & 0x8F) == 0x0F;
+    case DriveCommand::DisableVoltage: return (cw & 0x82) == 0x00;
+    case DriveCommand::QuickStop: return (cw & 0x86) == 0x02;
+    case DriveCommand::FaultReset: return (cw & 0x80) != 0;
+  }
+  return false;
+}
+
 }  // namespace cia402

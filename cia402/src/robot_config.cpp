@@ -1,11 +1,16 @@
-#include "cia402/robot_config.hpp"
+#include "cia402/robot_config_reader.hpp"
 
 #include <algorithm>
 #include <set>
 
 #include <fmt/format.h>
 
+#include "config/config_table.hpp"
+
 namespace cia402 {
+
+using config::ConfigTable;
+using config::parse_config_file;
 
 const AxisSettings* RobotSettings::axis_by_name(std::string_view name) const {
   auto it = std::find_if(axes.begin(), axes.end(), [&](const AxisSettings& a) { return a.name == name; });
@@ -17,10 +22,6 @@ const AxisSettings* RobotSettings::axis_by_node(std::uint8_t node) const {
   return it == axes.end() ? nullptr : &*it;
 }
 
-bool is_standard_homing_method(int m) {
-  return (m >= 0 && m <= 14) || (m >= 17 && m <= 30) || (m >= 33 && m <= 35) || m == 37;
-}
-
 namespace {
 
 constexpr std::array<std::string_view, 5> kDefaultNames = {"x", "y", "z", "a", "b"};
@@ -28,9 +29,9 @@ constexpr std::array<std::string_view, 5> kDefaultNames = {"x", "y", "z", "a", "
 HomingSettings read_homing(ConfigTable& t, HomingSettings h) {
   const auto method = t.integer("method", h.method, -128, 127);
   if (method > 0 && !is_standard_homing_method(static_cast<int>(method))) {
-    t.fail("method", fmt::format("{} is a reserved homing method; allowed: 1-14, 17-30, 33-35, 37, or a "
+    t.fail("method", fmt::format("{} is a reserved homing method; allowed: {}, or a "
                                  "manufacturer-specific -1..-128",
-                                 method));
+                                 method, homing_method_ranges()));
   }
   h.method = static_cast<std::int8_t>(method);
   h.switch_search_speed = static_cast<std::uint32_t>(t.integer("speed_switch", h.switch_search_speed, 1, 0xFFFF'FFFF));

@@ -1,4 +1,4 @@
-#include "cia402/config_table.hpp"
+#include "config/config_table.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,14 +6,7 @@
 
 #include <fmt/format.h>
 
-namespace cia402 {
-
-ConfigError::ConfigError(std::string file, std::uint32_t line, std::string key, const std::string& message)
-    : std::runtime_error(line > 0 ? fmt::format("{}:{}: {}: {}", file, line, key, message)
-                                  : fmt::format("{}: {}: {}", file, key, message)),
-      file_(std::move(file)),
-      line_(line),
-      key_(std::move(key)) {}
+namespace config {
 
 toml::table parse_config_file(const std::string& path) {
   try {
@@ -21,9 +14,11 @@ toml::table parse_config_file(const std::string& path) {
   } catch (const toml::parse_error& e) {
     const auto& where = e.source().begin;
     if (where.line == 0) {
-      throw ConfigError(path, 0, "(file)", fmt::format("cannot read the configuration: {}", e.description()));
+      throw ConfigError(path, 0, "",
+                        fmt::format("cannot be read ({}); check the path (--config) and its permissions",
+                                    e.description()));
     }
-    throw ConfigError(path, where.line, "(syntax)", std::string(e.description()));
+    throw ConfigError(path, where.line, "", fmt::format("not valid TOML: {}", e.description()), where.column);
   }
 }
 
@@ -31,7 +26,8 @@ toml::table parse_config_string(std::string_view text, const std::string& name) 
   try {
     return toml::parse(text, name);
   } catch (const toml::parse_error& e) {
-    throw ConfigError(name, e.source().begin.line, "(syntax)", std::string(e.description()));
+    const auto& where = e.source().begin;
+    throw ConfigError(name, where.line, "", fmt::format("not valid TOML: {}", e.description()), where.column);
   }
 }
 
@@ -159,4 +155,4 @@ void ConfigTable::finish() const {
   }
 }
 
-}  // namespace cia402
+}  // namespace config

@@ -41,18 +41,6 @@ SwitchConfig SwitchConfig::of_type(SwitchType type) {
   return c;
 }
 
-std::string_view to_string(HomeSwitchGeometry geometry) {
-  switch (geometry) {
-    case HomeSwitchGeometry::Positive:
-      return "positive";
-    case HomeSwitchGeometry::Negative:
-      return "negative";
-    case HomeSwitchGeometry::Cam:
-      return "cam";
-  }
-  return "unknown";
-}
-
 std::string_view to_string(HomeInputWiring wiring) {
   switch (wiring) {
     case HomeInputWiring::SwitchOnly:

@@ -7,12 +7,13 @@ using cia402::DriveState;
 
 namespace {
 
-// IEC 61800-7-201 table "Device control commands": bits 7, 3, 2, 1, 0.
-bool is_shutdown(std::uint16_t cw) { return (cw & 0x87) == 0x06; }
-bool is_switch_on(std::uint16_t cw) { return (cw & 0x8F) == 0x07; }
-bool is_enable_operation(std::uint16_t cw) { return (cw & 0x8F) == 0x0F; }
-bool is_disable_voltage(std::uint16_t cw) { return (cw & 0x82) == 0x00; }
-bool is_quick_stop(std::uint16_t cw) { return (cw & 0x86) == 0x02; }
+// The device control commands as the profile decodes them (cia402::is_command).
+using cia402::DriveCommand;
+bool is_shutdown(std::uint16_t cw) { return cia402::is_command(cw, DriveCommand::Shutdown); }
+bool is_switch_on(std::uint16_t cw) { return cia402::is_command(cw, DriveCommand::SwitchOn); }
+bool is_enable_operation(std::uint16_t cw) { return cia402::is_command(cw, DriveCommand::EnableOperation); }
+bool is_disable_voltage(std::uint16_t cw) { return cia402::is_command(cw, DriveCommand::DisableVoltage); }
+bool is_quick_stop(std::uint16_t cw) { return cia402::is_command(cw, DriveCommand::QuickStop); }
 
 bool stays_in_quick_stop(QuickStopOption o) {
   return static_cast<std::int16_t>(o) >= static_cast<std::int16_t>(QuickStopOption::SlowDownRampStay);

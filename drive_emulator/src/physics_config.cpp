@@ -12,7 +12,7 @@ namespace emulator {
 
 namespace {
 
-using cia402::ConfigTable;
+using config::ConfigTable;
 
 constexpr double kRadPerDeg = std::numbers::pi / 180.0;
 constexpr double kMetresPerMicrometre = 1e-6;
@@ -26,12 +26,6 @@ SwitchType switch_type_of(std::string_view name) {
   if (name == to_string(SwitchType::InductiveProximity)) return SwitchType::InductiveProximity;
   if (name == to_string(SwitchType::Optical)) return SwitchType::Optical;
   return SwitchType::MicroSwitch;
-}
-
-HomeSwitchGeometry geometry_of_name(std::string_view name) {
-  if (name == to_string(HomeSwitchGeometry::Negative)) return HomeSwitchGeometry::Negative;
-  if (name == to_string(HomeSwitchGeometry::Cam)) return HomeSwitchGeometry::Cam;
-  return HomeSwitchGeometry::Positive;
 }
 
 // type, hysteresis_um, repeatability_um, normally_closed, input_inverted: the
@@ -127,10 +121,11 @@ void read_home_switch(ConfigTable& axis_table, const cia402::AxisSettings& s, Ax
       table.choice("geometry", std::string(to_string(fallback_geometry)),
                    {to_string(HomeSwitchGeometry::Positive), to_string(HomeSwitchGeometry::Negative),
                     to_string(HomeSwitchGeometry::Cam)});
-  h.geometry = geometry_of_name(geometry);
+  // choice() admitted only the three names.
+  h.geometry = cia402::parse_home_switch_geometry(geometry).value_or(fallback_geometry);
 
   // Default edges: the switch *releases* mid-way between two index pulses
-  // (reference section 8's optimum d = P/2 for the paper's motion, which
+  // (docs/HOMING.md "Where the index lies": the optimum d = P/2 for the paper's motion, which
   // homes on the release), i.e. the operating edge sits half an index
   // spacing plus the hysteresis away from an index pulse.
   const double spacing_deg = 360.0 / s.gear_ratio;
@@ -197,8 +192,9 @@ std::vector<std::int8_t> read_methods(ConfigTable& t, std::string_view key) {
     const auto* value = element.as_integer();
     if (value == nullptr || value->get() < 1 || value->get() > 127 ||
         !cia402::is_standard_homing_method(static_cast<int>(value->get()))) {
-      t.fail(key, fmt::format("{} is not a CiA 402 homing method; allowed: 1-14, 17-30, 33-35, 37",
-                              value != nullptr ? std::to_string(value->get()) : std::string("a non-integer")));
+      t.fail(key, fmt::format("{} is not a CiA 402 homing method; allowed: {}",
+                              value != nullptr ? std::to_string(value->get()) : std::string("a non-integer"),
+                              cia402::homing_method_ranges()));
     }
     const auto method = static_cast<std::int8_t>(value->get());
     if (std::find(methods.begin(), methods.end(), method) != methods.end()) {
@@ -256,25 +252,6 @@ void read_firmware(ConfigTable& t, DeviceConfig& d) {
 const DriveSetup* RobotSetup::drive_for(std::uint8_t node) const {
   auto it = std::find_if(drives.begin(), drives.end(), [&](const DriveSetup& d) { return d.settings.node == node; });
   return it == drives.end() ? nullptr : &*it;
-}
-
-std::optional<HomeSwitchGeometry> geometry_of_method(int method) {
-  switch (method) {
-    case 3:
-    case 4:
-    case 19:
-    case 20:
-      return HomeSwitchGeometry::Positive;
-    case 5:
-    case 6:
-    case 21:
-    case 22:
-      return HomeSwitchGeometry::Negative;
-    default:
-      break;
-  }
-  if ((method >= 7 && method <= 14) || (method >= 23 && method <= 30)) return HomeSwitchGeometry::Cam;
-  return std::nullopt;
 }
 
 AxisConfig load_axis_physics(ConfigTable& axis_table, const cia402::AxisSettings& settings) {
@@ -341,7 +318,7 @@ RobotSetup parse_robot_setup(const toml::table& document, const std::string& sou
 }
 
 RobotSetup load_robot_setup(const std::string& path) {
-  return parse_robot_setup(cia402::parse_config_file(path), path);
+  return parse_robot_setup(config::parse_config_file(path), path);
 }
 
 }  // namespace emulator

@@ -51,7 +51,7 @@
 #include "canopen/ipc_hub.hpp"
 #include "canopen/realtime_executor.hpp"
 #include "canopen/socketcan_bus.hpp"
-#include "cia402/config_table.hpp"
+#include "config/config_table.hpp"
 #include "emulator/emulated_robot.hpp"
 #include "emulator/physics_config.hpp"
 
@@ -164,7 +164,7 @@ int run(const Options& o) {
   emulator::RobotSetup setup;
   try {
     setup = emulator::load_robot_setup(config_path);
-  } catch (const cia402::ConfigError& e) {
+  } catch (const config::ConfigError& e) {
     error(fmt::format("bad configuration: {}", e.what()));
     return kBadArguments;
   }

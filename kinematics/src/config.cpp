@@ -3,25 +3,13 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "config/config_table.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 namespace kinematics {
-
-std::string ConfigError::to_string() const {
-  std::string where = file;
-  if (line > 0) {
-    where += fmt::format(":{}", line);
-    if (column > 0) {
-      where += fmt::format(":{}", column);
-    }
-  }
-  return key.empty() ? fmt::format("{}: {}", where, message)
-                     : fmt::format("{}: {}: {}", where, key, message);
-}
 
 namespace {
 
@@ -34,11 +22,7 @@ class SectionParser {
   explicit SectionParser(std::string file) : file_(std::move(file)) {}
 
   void error(const toml::source_region& where, std::string key, std::string message) {
-    errors_.push_back(ConfigError{.file = file_,
-                                  .line = where.begin.line,
-                                  .column = where.begin.column,
-                                  .key = std::move(key),
-                                  .message = std::move(message)});
+    errors_.emplace_back(file_, where.begin.line, std::move(key), std::move(message), where.begin.column);
   }
 
   // Unknown keys are typos more often than not: name them with the allowed ones.
@@ -296,19 +280,10 @@ void parse_ik(SectionParser& parser, const toml::table& section, Robot& robot) {
   }
 }
 
-}  // namespace
-
-RobotConfig parse_robot_config(std::string_view toml_text, std::string_view source_name) {
-  SectionParser parser{std::string(source_name)};
+// The [kinematics] section of a parsed document, every error collected.
+RobotConfig parse_document(const toml::table& document, const std::string& source_name) {
+  SectionParser parser{source_name};
   RobotConfig config;
-  toml::table document;
-  try {
-    document = toml::parse(toml_text, source_name);
-  } catch (const toml::parse_error& e) {
-    parser.error(e.source(), "", fmt::format("not valid TOML: {}", e.description()));
-    config.errors = parser.take_errors();
-    return config;
-  }
 
   // Other top-level tables (axes, bus, ...) belong to other programs.
   const toml::node* node = document.get("kinematics");
@@ -355,21 +330,29 @@ RobotConfig parse_robot_config(std::string_view toml_text, std::string_view sour
   return config;
 }
 
-RobotConfig load_robot_config(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) {
-    RobotConfig config;
-    config.errors.push_back(
-        ConfigError{.file = file.string(),
-                    .line = 0,
-                    .column = 0,
-                    .key = "",
-                    .message = "cannot be read; check the path (--config) and its permissions"});
-    return config;
+}  // namespace
+
+RobotConfig parse_robot_config(std::string_view toml_text, std::string_view source_name) {
+  const std::string source(source_name);
+  toml::table document;
+  try {
+    document = config::parse_config_string(toml_text, source);
+  } catch (const ConfigError& e) {
+    RobotConfig failed;
+    failed.errors.push_back(e);
+    return failed;
   }
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse_robot_config(text.str(), file.string());
+  return parse_document(document, source);
+}
+
+RobotConfig load_robot_config(const std::filesystem::path& file) {
+  try {
+    return parse_document(config::parse_config_file(file.string()), file.string());
+  } catch (const ConfigError& e) {
+    RobotConfig failed;
+    failed.errors.push_back(e);
+    return failed;
+  }
 }
 
 }  // namespace kinematics

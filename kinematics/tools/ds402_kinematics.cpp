@@ -460,7 +460,7 @@ Robot load_robot(const std::string& path, bool explicit_path) {
     std::string message =
         fmt::format("the robot configuration has {} error(s):", config.errors.size());
     for (const ConfigError& error : config.errors) {
-      message += "\n  " + error.to_string();
+      message += "\n  " + std::string(error.what());
     }
     throw UsageError(message);
   }

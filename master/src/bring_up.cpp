@@ -236,7 +236,7 @@ std::vector<Step> Master::BringUpRun::configuration(std::uint8_t node, NodeBring
       write_u16(od301::k1017_producer_heartbeat_time, 0, m.options_.heartbeat_producer_ms));
   const auto& h = m.axis(node)->homing;
   steps.emplace_back([&m, node, method = h.method](FailureDone next) {
-    m.write_value<std::int8_t>(node, od402::k6098_homing_method, 0, method, next);
+    m.write_homing_method(node, method, next);
   });
   steps.push_back(write_u32(od402::k6099_homing_speeds,
                             od402::k6099_sub1_speed_during_search_for_switch,

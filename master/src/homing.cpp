@@ -1,5 +1,5 @@
 // Homing one axis with the drive's homing mode, and home-all (the paper's F8).
-// The statusword is judged from the TPDOs (reference section 5.3), never
+// The statusword is judged from the TPDOs (docs/HOMING.md, "Homing status bits"), never
 // polled by SDO.
 
 #include <algorithm>
@@ -17,9 +17,10 @@ namespace od402 = cia402::od;
 
 namespace {
 
-constexpr std::uint16_t kEnableOperation = 0x000F;
-constexpr std::uint16_t kHomingStart = 0x001F;  // 0x0F + bit 4
-constexpr std::uint16_t kHalt = 0x011F;         // bit 8 (halt) with bit 4 still set
+constexpr std::uint16_t kEnableOperation = cia402::kControlwordEnableOperation;
+constexpr std::uint16_t kHomingStart = cia402::kControlwordHomingStart;
+// Halt with bit 4 still set: a falling bit 4 would interrupt the homing instead.
+constexpr std::uint16_t kHalt = cia402::with_halt(kHomingStart);
 
 std::string homing_bits_text(std::uint16_t sw) {
   return fmt::format("bits 13,12,10 = {},{},{}", cia402::has(sw, Statusword::HomingError) ? 1 : 0,
@@ -144,14 +145,19 @@ void Master::HomingRun::write_method() {
   if (check_halt())
     return;
   auto self = shared_from_this();
-  m_.write_value<std::int8_t>(request_.node, od402::k6098_homing_method, 0, report_.method,
-                              [self](const Failure& f) {
-                                if (self->detached_)
-                                  return;
-                                if (f)
-                                  return self->fail(f);
-                                self->enable();
-                              });
+  m_.write_homing_method(request_.node, report_.method, [self](const Failure& f) {
+    if (self->detached_)
+      return;
+    if (f)
+      return self->fail(f);
+    self->enable();
+  });
+}
+
+// The one place the master writes 0x6098: the drive refuses a method it does
+// not offer (0x60E3) with an SDO abort, which the caller's Failure carries.
+void Master::write_homing_method(std::uint8_t node, std::int8_t method, FailureDone done) {
+  write_value<std::int8_t>(node, od402::k6098_homing_method, 0, method, std::move(done));
 }
 
 void Master::HomingRun::enable() {
@@ -391,7 +397,7 @@ void Master::HomingRun::observe(const DriveImage& image) {
     return;
   if (cia402::has(image.digital_inputs, cia402::DigitalInput::HomeSwitch))
     switch_seen_ = true;
-  // Bit 12 rises when the drive has latched the home (reference 5.3).
+  // Bit 12 rises when the drive has latched the home (docs/HOMING.md, "Homing status bits").
   if (image.mode_display == 6 && cia402::has(image.statusword, Statusword::HomingAttained) &&
       !cia402::has(image.statusword, Statusword::HomingError))
     index_seen_ = true;

@@ -8,6 +8,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "cia402/homing_method.hpp"
 #include "master/failure.hpp"
 
 namespace master {
@@ -52,46 +53,26 @@ std::string Failure::text() const {
   return fmt::format("{}; {}", message, hint);
 }
 
+// All three read the profile's method table (cia402/homing_method.hpp).
+
 bool homing_method_may_reverse(std::int8_t method) {
-  return (method >= 7 && method <= 14) || (method >= 23 && method <= 30);
+  const auto m = cia402::homing_method_info(method);
+  return m && m->may_reverse_at_limit();
 }
 
 std::optional<ProbeGeometry> probe_geometry_for_method(std::int8_t method) {
-  // Seen moving in the search direction D0 the near edge is where the switch
-  // becomes active: the positive switch's edge for 3/4 (D0 = +), the negative
-  // one's for 5/6 (D0 = -), L for 7-10 (D0 = +), U for 11-14 (D0 = -).
-  switch (method) {
-    case 3:
-      return ProbeGeometry{+1, true, -1};
-    case 4:
-      return ProbeGeometry{+1, true, +1};
-    case 5:
-      return ProbeGeometry{-1, true, +1};
-    case 6:
-      return ProbeGeometry{-1, true, -1};
-    case 7:  // L, Df -
-      return ProbeGeometry{+1, true, -1};
-    case 8:  // L, Df +
-      return ProbeGeometry{+1, true, +1};
-    case 9:  // U, Df -
-      return ProbeGeometry{+1, false, -1};
-    case 10:  // U, Df +
-      return ProbeGeometry{+1, false, +1};
-    case 11:  // U, Df +
-      return ProbeGeometry{-1, true, +1};
-    case 12:  // U, Df -
-      return ProbeGeometry{-1, true, -1};
-    case 13:  // L, Df +
-      return ProbeGeometry{-1, false, +1};
-    case 14:  // L, Df -
-      return ProbeGeometry{-1, false, -1};
-    default:
-      return std::nullopt;
-  }
+  // The switch + index methods: seen moving D0 the edge E is either where the
+  // switch becomes active or where it stops being active; home is the first
+  // index after E crossed in Df.
+  const auto m = cia402::homing_method_info(method);
+  if (!m || !m->homes_on_home_switch() || !m->uses_index)
+    return std::nullopt;
+  return ProbeGeometry{m->initial_direction, m->edge_rises_in_search_direction(), m->final_direction};
 }
 
 bool homing_method_uses_index(std::int8_t method) {
-  return (method >= 1 && method <= 14) || method == 33 || method == 34;
+  const auto m = cia402::homing_method_info(method);
+  return m && m->uses_index;
 }
 
 canopen::Duration homing_timeout(const cia402::AxisSettings& axis, std::int8_t method) {

@@ -1,5 +1,5 @@
 // Touch-probe homing driven by the master (the sequence is in master.hpp's
-// header comment; reference sections 2.4, 6 and 7). The drive only moves in
+// header comment; docs/HOMING.md, "Touch probe homing" and method 37). The drive only moves in
 // profile velocity and latches; the master decides where home is, and lets
 // homing method 37 make that point read the home offset without a motion.
 
@@ -22,12 +22,13 @@ namespace od402 = cia402::od;
 
 namespace {
 
-constexpr std::uint16_t kEnableOperation = 0x000F;
-constexpr std::uint16_t kHalt = 0x010F;          // Operation enabled + bit 8
-constexpr std::uint16_t kHomingStart = 0x001F;  // + bit 4 (mode 6)
+constexpr std::uint16_t kEnableOperation = cia402::kControlwordEnableOperation;
+// Stops the profile velocity motion, the axis stays enabled.
+constexpr std::uint16_t kHalt = cia402::with_halt(kEnableOperation);
+constexpr std::uint16_t kHomingStart = cia402::kControlwordHomingStart;
 constexpr std::int8_t kProfileVelocity = 3;
 constexpr std::int8_t kHoming = 6;
-constexpr std::int8_t kCurrentPosition = 37;  // reference 2.4: home = current position
+constexpr std::int8_t kCurrentPosition = 37;  // docs/HOMING.md: home = the current position
 
 constexpr std::uint16_t probe_on_switch(bool rising) {
   return cia402::bit(TouchProbeFunction::Enable) |
@@ -330,7 +331,7 @@ void Master::ProbeHomingRun::set_position(std::int32_t offset) {
       self->write<std::int32_t>(od402::k607c_home_offset, 0, offset, [self] {
         self->write<std::uint16_t>(od402::k6040_controlword, 0, kEnableOperation, [self] {
           self->write<std::uint16_t>(od402::k6040_controlword, 0, kHomingStart, [self] {
-            // Method 37 completes in the step that takes the edge (reference 5.3):
+            // Method 37 completes in the control cycle that takes the edge (docs/HOMING.md):
             // any TPDO after the confirmation shows the result.
             self->m_.watch(
                 self->request_.node,
@@ -530,6 +531,8 @@ void Master::ProbeHomingRun::write(std::uint16_t index, std::uint8_t sub, T valu
   };
   if (index == od402::k6040_controlword)
     m_.write_controlword(request_.node, static_cast<std::uint16_t>(value), done);
+  else if (index == od402::k6098_homing_method)
+    m_.write_homing_method(request_.node, static_cast<std::int8_t>(value), done);
   else
     m_.write_value<T>(request_.node, index, sub, value, done);
 }

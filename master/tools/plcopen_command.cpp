@@ -35,17 +35,6 @@ constexpr std::string_view kSwitchModeNames =
     "on, off, edge-on, edge-off, edge-on-inverse, edge-off-inverse, edge-switch-positive, "
     "edge-switch-negative";
 
-/// The switch geometry the configured CiA 402 method assumes (reference section 9).
-plc::SwitchGeometry geometry_of_method(std::int8_t m) {
-  if (m == 3 || m == 4 || m == 19 || m == 20)
-    return plc::SwitchGeometry::Positive;
-  if (m == 5 || m == 6 || m == 21 || m == 22)
-    return plc::SwitchGeometry::Negative;
-  if ((m >= 7 && m <= 14) || (m >= 23 && m <= 30))
-    return plc::SwitchGeometry::Cam;
-  return plc::SwitchGeometry::Unknown;
-}
-
 bool has_search(PlcopenProcedure p) {
   return p == PlcopenProcedure::HomeAbsSwitch || p == PlcopenProcedure::HomeLimitSwitch ||
          p == PlcopenProcedure::HomeRefPulse;
@@ -87,7 +76,7 @@ std::optional<PlcopenRequest> parse_plcopen(const PlcopenOptions& o,
   }
   r.procedure = found->second;
   r.name = name;
-  r.geometry = geometry_of_method(axis.homing.method);
+  r.geometry = cia402::geometry_of_method(axis.homing.method);
   if (r.procedure == PlcopenProcedure::HomeLimitSwitch)
     r.in = plc::limit_defaults();
   const bool search = has_search(r.procedure);

@@ -52,9 +52,9 @@ struct PlcopenRequest {
   master::plcopen::SearchInputs in;
   master::plcopen::HomeRefPulse::Reference after = master::plcopen::HomeRefPulse::Reference::None;
   master::plcopen::ExecutionPreference preference = master::plcopen::ExecutionPreference::Auto;
-  /// From the axis's configured homing method (3, 4, 19, 20 positive; 5, 6,
-  /// 21, 22 negative; 7-14, 23-30 cam; else unknown: master-driven only).
-  master::plcopen::SwitchGeometry geometry = master::plcopen::SwitchGeometry::Unknown;
+  /// The home switch the axis's configured homing method assumes
+  /// (cia402::geometry_of_method); none: master-driven only.
+  std::optional<cia402::HomeSwitchGeometry> geometry;
   std::optional<std::int8_t> method;  ///< MC_Home: --method (else the configured 0x6098)
 };
 

@@ -1,28 +1,20 @@
 #include <catch2/catch.hpp>
 
-#include "cia402/config_table.hpp"
+#include "config/config_table.hpp"
+#include "support/config_error_of.hpp"
 
-using cia402::ConfigError;
-using cia402::ConfigTable;
+using config::ConfigError;
+using config::ConfigTable;
 
 namespace {
 
 // The message of the ConfigError that `fn` throws.
-template <class Fn>
-std::string error_of(Fn&& fn) {
-  try {
-    fn();
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  FAIL("no ConfigError thrown");
-  return {};
-}
+constexpr auto error_of = [](auto&& fn) { return test_support::config_error_of(fn); };
 
 }  // namespace
 
 TEST_CASE("config: typed values with defaults and ranges", "[config]") {
-  auto doc = cia402::parse_config_string(R"(
+  auto doc = config::parse_config_string(R"(
 gear_ratio = 100
 lever_mm = 25.5
 name = "x"
@@ -44,7 +36,7 @@ method = 5
 }
 
 TEST_CASE("config: errors name the file, line, key and the allowed range", "[config]") {
-  auto doc = cia402::parse_config_string("a = 1\n[axis]\nnode = 200\nkind = \"servo\"\n", "robot.toml");
+  auto doc = config::parse_config_string("a = 1\n[axis]\nnode = 200\nkind = \"servo\"\n", "robot.toml");
   ConfigTable top(doc, "robot.toml", "");
   auto axis = top.table("axis");
   REQUIRE(axis);
@@ -57,7 +49,7 @@ TEST_CASE("config: errors name the file, line, key and the allowed range", "[con
 }
 
 TEST_CASE("config: unknown keys are refused so a typo never falls back to a default", "[config]") {
-  auto doc = cia402::parse_config_string("gear_ratio = 100\ngear_raito = 50\n", "robot.toml");
+  auto doc = config::parse_config_string("gear_ratio = 100\ngear_raito = 50\n", "robot.toml");
   ConfigTable top(doc, "robot.toml", "");
   top.number("gear_ratio", 1.0);
   auto message = error_of([&] { top.finish(); });
@@ -70,7 +62,7 @@ TEST_CASE("config: unknown keys are refused so a typo never falls back to a defa
 }
 
 TEST_CASE("config: arrays of tables get indexed paths", "[config]") {
-  auto doc = cia402::parse_config_string("[[axis]]\nnode = 1\n[[axis]]\nnode = 0\n", "robot.toml");
+  auto doc = config::parse_config_string("[[axis]]\nnode = 1\n[[axis]]\nnode = 0\n", "robot.toml");
   ConfigTable top(doc, "robot.toml", "");
   auto axes = top.tables("axis");
   REQUIRE(axes.size() == 2);
@@ -80,7 +72,23 @@ TEST_CASE("config: arrays of tables get indexed paths", "[config]") {
 }
 
 TEST_CASE("config: syntax errors and missing files are ConfigErrors with a line", "[config]") {
-  CHECK(error_of([] { cia402::parse_config_string("a = [1,\n", "bad.toml"); }).find("bad.toml:") == 0);
-  CHECK(error_of([] { cia402::parse_config_file("/nonexistent/robot.toml"); }).find("/nonexistent/robot.toml") ==
+  CHECK(error_of([] { config::parse_config_string("a = [1,\n", "bad.toml"); }).find("bad.toml:") == 0);
+  CHECK(error_of([] { config::parse_config_file("/nonexistent/robot.toml"); }).find("/nonexistent/robot.toml") ==
         0);
+}
+
+TEST_CASE("config: one error type names the place, the key and what to do", "[config]") {
+  const ConfigError keyed("robot.toml", 14, "axis[2].homing.method", "15 is a reserved homing method");
+  CHECK(std::string(keyed.what()) == "robot.toml:14: axis[2].homing.method: 15 is a reserved homing method");
+  CHECK(keyed.message() == "15 is a reserved homing method");
+  const ConfigError with_column("robot.toml", 18, "kinematics.joint[4].a", "must be a number", 3);
+  CHECK(std::string(with_column.what()) == "robot.toml:18:3: kinematics.joint[4].a: must be a number");
+  const ConfigError no_place("/etc/robot.toml", 0, "", "cannot be read");
+  CHECK(std::string(no_place.what()) == "/etc/robot.toml: cannot be read");
+  CHECK(no_place.to_string() == no_place.what());
+
+  const auto syntax = error_of([] { config::parse_config_string("[axis]\nnode = \n", "bad.toml"); });
+  CHECK_THAT(syntax, Catch::StartsWith("bad.toml:2:") && Catch::Contains("not valid TOML"));
+  const auto missing = error_of([] { config::parse_config_file("/nonexistent/robot.toml"); });
+  CHECK_THAT(missing, Catch::Contains("cannot be read") && Catch::Contains("--config"));
 }

@@ -1,23 +1,19 @@
 #include <catch2/catch.hpp>
 
-#include "cia402/robot_config.hpp"
+#include "cia402/robot_config_reader.hpp"
+#include "config/config_table.hpp"
+#include "support/config_error_of.hpp"
 
-using cia402::ConfigError;
 
 namespace {
 
 cia402::RobotSettings parse(std::string_view text) {
-  return cia402::parse_robot_settings(cia402::parse_config_string(text, "robot.toml"), "robot.toml");
+  return cia402::parse_robot_settings(config::parse_config_string(text, "robot.toml"), "robot.toml");
 }
 
+// The message of the configuration error that parsing `text` throws.
 std::string error_of(std::string_view text) {
-  try {
-    parse(text);
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  FAIL("no ConfigError thrown");
-  return {};
+  return test_support::config_error_of([text] { parse(text); });
 }
 
 }  // namespace

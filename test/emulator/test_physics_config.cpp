@@ -7,8 +7,9 @@
 #include <numbers>
 #include <string>
 
-#include "cia402/config_table.hpp"
+#include "config/config_table.hpp"
 #include "emulator/physics_config.hpp"
+#include "support/config_error_of.hpp"
 
 using namespace emulator;
 
@@ -17,17 +18,12 @@ namespace {
 constexpr double kRad = std::numbers::pi / 180.0;
 
 RobotSetup parse(std::string_view text) {
-  return parse_robot_setup(cia402::parse_config_string(text, "robot.toml"), "robot.toml");
+  return parse_robot_setup(config::parse_config_string(text, "robot.toml"), "robot.toml");
 }
 
+// The message of the configuration error that parsing `text` throws.
 std::string error_of(std::string_view text) {
-  try {
-    parse(text);
-  } catch (const cia402::ConfigError& e) {
-    return e.what();
-  }
-  FAIL("no ConfigError thrown for:\n" << text);
-  return {};
+  return test_support::config_error_of([text] { parse(text); });
 }
 
 // Micro switch: 400 um of hysteresis at a 50 mm lever, in output degrees.

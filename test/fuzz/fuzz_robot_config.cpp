@@ -1,6 +1,6 @@
 // Fuzzes the robot configuration reader (cia402/robot_config.hpp):
 // parse_robot_settings(parse_config_string(text)) on any text either gives
-// settings that keep the file's promises or throws cia402::ConfigError; any
+// settings that keep the file's promises or throws config::ConfigError; any
 // other exception escaping is a crash (libFuzzer reports the uncaught throw).
 
 #include <cstddef>
@@ -8,15 +8,15 @@
 #include <set>
 #include <string>
 
-#include "cia402/config_table.hpp"
-#include "cia402/robot_config.hpp"
+#include "config/config_table.hpp"
+#include "cia402/robot_config_reader.hpp"
 #include "fuzz_support.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string name = "fuzz.toml";
   try {
     const cia402::RobotSettings robot =
-        cia402::parse_robot_settings(cia402::parse_config_string(ds402_fuzz::as_text(data, size), name), name);
+        cia402::parse_robot_settings(config::parse_config_string(ds402_fuzz::as_text(data, size), name), name);
     FUZZ_CHECK(!robot.axes.empty());
     std::set<std::uint8_t> nodes;
     std::set<std::string> names;
@@ -37,7 +37,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       grouped += group.size();
     }
     FUZZ_CHECK(robot.home_groups.empty() || grouped == robot.axes.size());
-  } catch (const cia402::ConfigError& e) {
+  } catch (const config::ConfigError& e) {
     FUZZ_CHECK(e.file() == name);
   }
   return 0;

@@ -43,7 +43,7 @@ std::string replace_once(std::string text, const std::string& from, const std::s
 std::string all_errors(const RobotConfig& config) {
   std::string text;
   for (const ConfigError& e : config.errors) {
-    text += e.to_string() + "\n";
+    text += std::string(e.what()) + "\n";
   }
   return text;
 }
@@ -106,11 +106,11 @@ TEST_CASE("errors name the file and line and key and value and allowed range", "
     const RobotConfig config = parse_robot_config(text, "robot.toml");
     REQUIRE(config.errors.size() == 1);
     const ConfigError& e = config.errors.front();
-    CHECK(e.file == "robot.toml");
-    CHECK(e.line == 18);
-    CHECK(e.key == "kinematics.joint[4].alpha_deg");
-    CHECK_THAT(e.message, Catch::Contains("400") && Catch::Contains("[-360, 360]"));
-    CHECK_THAT(e.to_string(), Catch::StartsWith("robot.toml:18:"));
+    CHECK(e.file() == "robot.toml");
+    CHECK(e.line() == 18);
+    CHECK(e.key() == "kinematics.joint[4].alpha_deg");
+    CHECK_THAT(e.message(), Catch::Contains("400") && Catch::Contains("[-360, 360]"));
+    CHECK_THAT(std::string(e.what()), Catch::StartsWith("robot.toml:18:"));
     CHECK_FALSE(config.ok());
   }
   SECTION("a DH row that breaks the paper's structure") {
@@ -118,17 +118,17 @@ TEST_CASE("errors name the file and line and key and value and allowed range", "
         replace_once(paper_section, "theta_offset_deg = 90.0", "theta_offset_deg = 45.0");
     const RobotConfig config = parse_robot_config(text, "robot.toml");
     REQUIRE(config.errors.size() == 1);
-    CHECK(config.errors[0].line == 15);
-    CHECK(config.errors[0].key == "kinematics.joint[3].theta_offset_deg");
-    CHECK_THAT(config.errors[0].message, Catch::Contains("45") && Catch::Contains("90 deg"));
+    CHECK(config.errors[0].line() == 15);
+    CHECK(config.errors[0].key() == "kinematics.joint[3].theta_offset_deg");
+    CHECK_THAT(config.errors[0].message(), Catch::Contains("45") && Catch::Contains("90 deg"));
   }
   SECTION("a non-positive link length") {
     const std::string text = replace_once(paper_section, "a = 13.0\nalpha_deg = 0.0\nd = 0.0\n[[",
                                           "a = -13.0\nalpha_deg = 0.0\nd = 0.0\n[[");
     const RobotConfig config = parse_robot_config(text, "robot.toml");
     REQUIRE(config.errors.size() == 1);
-    CHECK(config.errors[0].key == "kinematics.joint[2].a");
-    CHECK_THAT(config.errors[0].message, Catch::Contains("> 0"));
+    CHECK(config.errors[0].key() == "kinematics.joint[2].a");
+    CHECK_THAT(config.errors[0].message(), Catch::Contains("> 0"));
   }
   SECTION(
       "wrong type, bad unit, unknown key and limits the wrong way round: all reported at once") {
@@ -138,23 +138,23 @@ TEST_CASE("errors name the file and line and key and value and allowed range", "
     const RobotConfig config = parse_robot_config(text, "robot.toml");
     INFO(all_errors(config));
     REQUIRE(config.errors.size() == 4);
-    CHECK(config.errors[0].key == "kinematics.speed");
-    CHECK(config.errors[0].line == 3);
-    CHECK_THAT(config.errors[0].message,
+    CHECK(config.errors[0].key() == "kinematics.speed");
+    CHECK(config.errors[0].line() == 3);
+    CHECK_THAT(config.errors[0].message(),
                Catch::Contains("allowed keys here: name, unit, joint, ik"));
-    CHECK(config.errors[1].key == "kinematics.unit");
-    CHECK_THAT(config.errors[1].message,
+    CHECK(config.errors[1].key() == "kinematics.unit");
+    CHECK_THAT(config.errors[1].message(),
                Catch::Contains("furlong") && Catch::Contains("\"in\" or \"mm\""));
-    CHECK(config.errors[2].key == "kinematics.joint[5].d");
-    CHECK_THAT(config.errors[2].message, Catch::Contains("not a string"));
-    CHECK(config.errors[3].key == "kinematics.joint[5].min_deg");
+    CHECK(config.errors[2].key() == "kinematics.joint[5].d");
+    CHECK_THAT(config.errors[2].message(), Catch::Contains("not a string"));
+    CHECK(config.errors[3].key() == "kinematics.joint[5].min_deg");
   }
   SECTION("four joints") {
     const std::string text = paper_section.substr(0, paper_section.rfind("[[kinematics.joint]]"));
     const RobotConfig config = parse_robot_config(text, "robot.toml");
     REQUIRE(config.errors.size() == 1);
-    CHECK(config.errors[0].key == "kinematics.joint");
-    CHECK_THAT(config.errors[0].message,
+    CHECK(config.errors[0].key() == "kinematics.joint");
+    CHECK_THAT(config.errors[0].message(),
                Catch::Contains("4 joints") && Catch::Contains("exactly 5"));
   }
   SECTION("a missing required key") {
@@ -162,9 +162,9 @@ TEST_CASE("errors name the file and line and key and value and allowed range", "
         replace_once(paper_section, "a = 0.0\nalpha_deg = -90.0\n", "alpha_deg = -90.0\n");
     const RobotConfig config = parse_robot_config(text, "robot.toml");
     REQUIRE(config.errors.size() == 1);
-    CHECK(config.errors[0].key == "kinematics.joint[1].a");
-    CHECK(config.errors[0].line == 3);
-    CHECK_THAT(config.errors[0].message, Catch::Contains("missing"));
+    CHECK(config.errors[0].key() == "kinematics.joint[1].a");
+    CHECK(config.errors[0].line() == 3);
+    CHECK_THAT(config.errors[0].message(), Catch::Contains("missing"));
   }
   SECTION("iterative settings out of range") {
     const std::string text = paper_section +
@@ -173,13 +173,13 @@ TEST_CASE("errors name the file and line and key and value and allowed range", "
     const RobotConfig config = parse_robot_config(text, "robot.toml");
     INFO(all_errors(config));
     REQUIRE(config.errors.size() == 4);
-    CHECK(config.errors[0].key == "kinematics.ik.alpha");
-    CHECK_THAT(config.errors[0].message, Catch::Contains("1.5") && Catch::Contains("[0, 1]"));
-    CHECK(config.errors[1].key == "kinematics.ik.tolerance");
-    CHECK(config.errors[2].key == "kinematics.ik.max_iterations");
-    CHECK_THAT(config.errors[2].message, Catch::Contains("integer"));
-    CHECK(config.errors[3].key == "kinematics.ik.restart_facing_target");
-    CHECK_THAT(config.errors[3].message, Catch::Contains("true or false"));
+    CHECK(config.errors[0].key() == "kinematics.ik.alpha");
+    CHECK_THAT(config.errors[0].message(), Catch::Contains("1.5") && Catch::Contains("[0, 1]"));
+    CHECK(config.errors[1].key() == "kinematics.ik.tolerance");
+    CHECK(config.errors[2].key() == "kinematics.ik.max_iterations");
+    CHECK_THAT(config.errors[2].message(), Catch::Contains("integer"));
+    CHECK(config.errors[3].key() == "kinematics.ik.restart_facing_target");
+    CHECK_THAT(config.errors[3].message(), Catch::Contains("true or false"));
   }
 }
 
@@ -187,19 +187,19 @@ TEST_CASE("a file that is not TOML or lacks the section is one clear error", "[c
   SECTION("syntax error") {
     const RobotConfig config = parse_robot_config("[kinematics]\nunit = \n", "broken.toml");
     REQUIRE(config.errors.size() == 1);
-    CHECK(config.errors[0].line == 2);
-    CHECK_THAT(config.errors[0].message, Catch::StartsWith("not valid TOML"));
+    CHECK(config.errors[0].line() == 2);
+    CHECK_THAT(config.errors[0].message(), Catch::StartsWith("not valid TOML"));
   }
   SECTION("no [kinematics]") {
     const RobotConfig config = parse_robot_config("[bus]\nuri = \"vcan0\"\n", "bus-only.toml");
     REQUIRE(config.errors.size() == 1);
-    CHECK(config.errors[0].key == "kinematics");
-    CHECK_THAT(config.errors[0].message, Catch::Contains("add a [kinematics] section"));
+    CHECK(config.errors[0].key() == "kinematics");
+    CHECK_THAT(config.errors[0].message(), Catch::Contains("add a [kinematics] section"));
   }
   SECTION("no file") {
     const RobotConfig config = load_robot_config("/nonexistent/robot.toml");
     REQUIRE(config.errors.size() == 1);
-    CHECK(config.errors[0].file == "/nonexistent/robot.toml");
-    CHECK_THAT(config.errors[0].message, Catch::Contains("cannot be read"));
+    CHECK(config.errors[0].file() == "/nonexistent/robot.toml");
+    CHECK_THAT(config.errors[0].message(), Catch::Contains("cannot be read"));
   }
 }

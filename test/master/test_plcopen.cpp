@@ -18,7 +18,8 @@ using plc::Direction;
 using plc::ErrorId;
 using plc::Execution;
 using plc::ExecutionPreference;
-using plc::SwitchGeometry;
+using Signal = cia402::HomingSignal;
+using SwitchGeometry = cia402::HomeSwitchGeometry;
 using plc::SwitchMode;
 using test_master::Rig;
 using test_master::RigOptions;
@@ -108,7 +109,7 @@ double cia402_zero(std::uint8_t node, std::int8_t method, const std::function<vo
 /// The cam switch of the tests: [1 deg, 5 deg] on axis x (node 1), parked at -30 deg.
 void cam_switch(emulator::RobotSetup& s) {
   auto& home = s.drives[0].axis.home;
-  home.geometry = emulator::HomeSwitchGeometry::Cam;
+  home.geometry = cia402::HomeSwitchGeometry::Cam;
   home.lower_rad = 1.0 * kDeg;
   home.upper_rad = 5.0 * kDeg;
 }
@@ -116,7 +117,7 @@ void cam_switch(emulator::RobotSetup& s) {
 struct Case {
   std::uint8_t node;
   const char* geometry_name;
-  SwitchGeometry geometry;
+  std::optional<SwitchGeometry> geometry;
   std::function<void(emulator::RobotSetup&)> tweak;
   Direction direction;
   SwitchMode mode;
@@ -125,11 +126,10 @@ struct Case {
 
 }  // namespace
 
-TEST_CASE("PLCopen table: procedures map onto the CiA 402 methods of reference section 9", "[plcopen][homing]") {
+TEST_CASE("PLCopen table: procedures map onto the CiA 402 methods (docs/HOMING.md)", "[plcopen][homing]") {
   using plc::cia402_method_for;
   using plc::crossing_of;
-  using plc::Signal;
-  const auto m = [](Direction d, SwitchMode s, SwitchGeometry g, bool index = false) {
+  const auto m = [](Direction d, SwitchMode s, std::optional<SwitchGeometry> g, bool index = false) {
     return cia402_method_for(Signal::HomeSwitch, crossing_of(d, s), g, index);
   };
   CHECK(m(Direction::Positive, SwitchMode::EdgeOffInverse, SwitchGeometry::Positive) == 19);
@@ -150,9 +150,9 @@ TEST_CASE("PLCopen table: procedures map onto the CiA 402 methods of reference s
   // reversal), On/Off at search speed, an unknown geometry.
   CHECK_FALSE(m(Direction::Negative, SwitchMode::EdgeOffInverse, SwitchGeometry::Positive));
   CHECK_FALSE(m(Direction::Positive, SwitchMode::On, SwitchGeometry::Positive));
-  CHECK_FALSE(m(Direction::Positive, SwitchMode::EdgeOn, SwitchGeometry::Unknown));
+  CHECK_FALSE(m(Direction::Positive, SwitchMode::EdgeOn, std::nullopt));
   const auto limit = [](Signal s, Direction d, SwitchMode mode, bool index) {
-    return cia402_method_for(s, crossing_of(d, mode), SwitchGeometry::Unknown, index);
+    return cia402_method_for(s, crossing_of(d, mode), std::nullopt, index);
   };
   CHECK(limit(Signal::NegativeLimit, Direction::Negative, SwitchMode::EdgeOffInverse, false) == 17);
   CHECK(limit(Signal::PositiveLimit, Direction::Positive, SwitchMode::EdgeOffInverse, true) == 2);

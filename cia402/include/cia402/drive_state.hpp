@@ -97,4 +97,24 @@ std::string_view to_string(DriveCommand c);
 /// FaultReset this is the word with bit 7 set; the edge needs a 0 before it.
 std::uint16_t controlword_for(DriveCommand c);
 
+/// Whether controlword `cw` carries command `c` by the bits IEC 61800-7-201
+/// table "Device control commands" gives it (bits 7, 3, 2, 1, 0; the x bits
+/// ignored), as a drive decodes it. SwitchOn / DisableOperation and
+/// EnableOperation / SwitchOnAndEnable share a code (the state tells them
+/// apart); for FaultReset this is bit 7 set, the caller detects the edge.
+bool is_command(std::uint16_t cw, DriveCommand c);
+
+/// Controlword values of a master in Operation enabled: 0x000F enable
+/// operation, with bit 4 (homing operation start in mode 6, new set-point in
+/// mode 1) 0x001F.
+inline constexpr std::uint16_t kControlwordEnableOperation = 0x000F;
+inline constexpr std::uint16_t kControlwordHomingStart = kControlwordEnableOperation | bit(Controlword::HomingOperationStart);
+
+/// `word` with bit 8 halt: the axis stops by 0x605D's option and stays in
+/// Operation enabled (0x010F; 0x011F keeps a homing's bit 4 high, so the halt
+/// is not also the falling edge that interrupts it).
+constexpr std::uint16_t with_halt(std::uint16_t word) {
+  return static_cast<std::uint16_t>(word | bit(Controlword::Halt));
+}
+
 }  // namespace cia402

@@ -1,7 +1,7 @@
 #pragma once
-// The project drive's homing error codes, one per cause of the homing
-// reference's section 5.4. CiA 402 does not standardise homing errors; these
-// are manufacturer-specific codes (0xFF00-0xFFFF range of 0x603F / EMCY). The
+// The project drive's homing error codes, one per cause its homing can fail
+// for (docs/HOMING.md, "Homing status bits"). CiA 402 does not standardise
+// homing errors; these are manufacturer-specific codes (0xFF00-0xFFFF range of 0x603F / EMCY). The
 // drive (emulator/homing_engine.hpp) writes them to 0x603F and sends them as
 // EMCY; the master (master/drive_errors.hpp) reads them as words. This is the
 // one table both use.

@@ -1,7 +1,7 @@
 #pragma once
 // CiA 402 (IEC 61800-7-201/-301) object indices used by the drive emulator and
 // the master. The names carry the index, so a search for `6098` finds the
-// constant, its handler and its test (STYLE.md).
+// constant, its handler and its test.
 
 #include <cstdint>
 
@@ -66,8 +66,8 @@ inline constexpr std::uint16_t k60ff_target_velocity = 0x60FF;
 inline constexpr std::uint16_t k6502_supported_drive_modes = 0x6502;
 
 /// Manufacturer-specific objects of the project's emulated drive (0x2000..0x5FFF).
-/// 0x2000 "Home switch distance" (RECORD, after Kollmorgen AX2000 IDN 298 and the
-/// homing reference section 8): what the last switch + index homing measured.
+/// 0x2000 "Home switch distance" (RECORD, after Kollmorgen AX2000 IDN 298; see
+/// docs/HOMING.md, "Where the index lies"): what the last switch + index homing measured.
 inline constexpr std::uint16_t k2000_home_switch_distance = 0x2000;
 inline constexpr std::uint8_t k2000_sub1_edge_to_index_distance = 1;  ///< I32 d, counts, 0 < d <= P
 inline constexpr std::uint8_t k2000_sub2_distance_from_optimum = 2;   ///< I32 d - P/2, counts

@@ -5,7 +5,8 @@
 // 0x6098 / 0x6099 / 0x609A / 0x607C. The emulator reads its physical model (the
 // [axis.*] sub-tables listed in kPhysicsTables) from the same [[axis]] tables;
 // the kinematics library reads [kinematics]. examples/robot.toml is the paper's
-// robot and documents every key.
+// robot and documents every key. This header is free of toml++ (the master's
+// public headers include it).
 
 #include <array>
 #include <cstdint>
@@ -14,7 +15,8 @@
 #include <string_view>
 #include <vector>
 
-#include "cia402/config_table.hpp"
+#include "cia402/homing_method.hpp"
+#include "config/config_error.hpp"
 
 namespace cia402 {
 
@@ -27,7 +29,8 @@ struct HomingSettings {
   std::uint32_t acceleration = 400'000;       ///< 0x609A, counts/s²
   std::int32_t home_offset = 0;               ///< 0x607C, counts: what the home point reads
   /// Warn when the switch-edge-to-index distance is closer than this fraction
-  /// of the index period to either neighbouring index pulse (reference §8).
+  /// of the index period to either neighbouring index pulse (docs/HOMING.md,
+  /// "Where the index lies").
   double index_margin_fraction = 0.1;
   /// Overrides the time-out the master derives from travel and speeds, s.
   std::optional<double> timeout_s;
@@ -70,15 +73,13 @@ struct RobotSettings {
 inline constexpr std::array<std::string_view, 5> kPhysicsTables = {"encoder_model", "home_switch", "limits",
                                                                    "mechanics", "firmware"};
 
-/// Reads a robot configuration file. Throws ConfigError naming file, line, key,
-/// and the allowed range; refuses unknown keys, duplicate node-IDs and names.
+/// Reads a robot configuration file. Throws config::ConfigError naming file,
+/// line, key, and the allowed range; refuses unknown keys, duplicate node-IDs
+/// and names. (A reader that holds the parsed document already:
+/// cia402/robot_config_reader.hpp.)
 RobotSettings load_robot_settings(const std::string& path);
-RobotSettings parse_robot_settings(const toml::table& document, const std::string& source);
 
 /// The five axes of the paper's robot with every default (what examples/robot.toml holds).
 RobotSettings default_robot_settings();
-
-/// True for the homing methods CiA 402 defines: 1-14, 17-30, 33-35, 37 (and 0 = none).
-bool is_standard_homing_method(int method);
 
 }  // namespace cia402

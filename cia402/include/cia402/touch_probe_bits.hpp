@@ -1,6 +1,7 @@
 #pragma once
 // Bits of the CiA 402 objects a master needs to home with a touch probe
-// (reference ../shared/reference/cia402-homing.md, sections 4 and 7):
+// (CiA 402 part 2, IEC 61800-7-201, objects 0x60FD, 0x60B8, 0x60B9; docs/HOMING.md,
+// "Touch probe homing"):
 // 0x60FD digital inputs, 0x60B8 touch probe function, 0x60B9 touch probe
 // status. Drive and master use these one definition.
 //
@@ -18,9 +19,8 @@ enum class DigitalInput : std::uint32_t {
   HomeSwitch = 1U << 2,
 };
 
-constexpr bool has(std::uint32_t inputs, DigitalInput b) {
-  return (inputs & static_cast<std::uint32_t>(b)) != 0;
-}
+constexpr std::uint32_t bit(DigitalInput b) { return static_cast<std::uint32_t>(b); }
+constexpr bool has(std::uint32_t inputs, DigitalInput b) { return (inputs & bit(b)) != 0; }
 
 /// 0x60B8 touch probe function, touch probe 1 (bits 0-7).
 enum class TouchProbeFunction : std::uint16_t {
@@ -41,6 +41,21 @@ enum class TouchProbeStatus : std::uint16_t {
   RisingEdgeStored = 1U << 1,   ///< 0x60BA (TP2: 0x60BC) holds a new value
   FallingEdgeStored = 1U << 2,  ///< 0x60BB (TP2: 0x60BD)
 };
+
+/// Values of 0x60D0:1/2 "touch probe source" (selected by source bits 10 of
+/// 0x60B8). The list is manufacturer-defined; the project's drive numbers
+/// them as Beckhoff AX8000 does and wires its touch probe inputs 1-4 to the
+/// home input, the home input, the negative and the positive limit switch
+/// (emulator/touch_probe.hpp). 6 (software zero impulse) is not offered.
+enum class TouchProbeSource : std::int16_t {
+  Input1 = 1,  ///< the home input
+  Input2 = 2,  ///< the home input (TP2's own)
+  Input3 = 3,  ///< the negative limit switch
+  Input4 = 4,  ///< the positive limit switch
+  EncoderIndex = 5,
+};
+
+constexpr std::int16_t value(TouchProbeSource s) { return static_cast<std::int16_t>(s); }
 
 constexpr std::uint16_t bit(TouchProbeFunction f) { return static_cast<std::uint16_t>(f); }
 constexpr std::uint16_t bit(TouchProbeStatus s) { return static_cast<std::uint16_t>(s); }

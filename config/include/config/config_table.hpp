@@ -1,8 +1,9 @@
 #pragma once
 // Reading the robot configuration file (TOML) with errors a user can act on:
-// every error names the file, the line, the key, what was wrong and the range
-// that is allowed. Unknown keys are errors too, so a typo never silently falls
-// back to a default. Used by every reader of the robot configuration.
+// every error (config/config_error.hpp) names the file, the line, the key,
+// what was wrong and the range that is allowed. Unknown keys are errors too,
+// so a typo never silently falls back to a default. Used by every reader of
+// the robot configuration.
 
 #include <cstdint>
 #include <limits>
@@ -14,25 +15,13 @@
 
 #include <toml++/toml.h>
 
-namespace cia402 {
+#include "config/config_error.hpp"
 
-/// A configuration error: "robot.toml:14: axis[2].homing.method: 15 is a reserved
-/// homing method; allowed: 1-14, 17-30, 33-35, 37".
-class ConfigError : public std::runtime_error {
- public:
-  ConfigError(std::string file, std::uint32_t line, std::string key, const std::string& message);
-  const std::string& file() const { return file_; }
-  std::uint32_t line() const { return line_; }
-  const std::string& key() const { return key_; }
+namespace config {
 
- private:
-  std::string file_;
-  std::uint32_t line_;
-  std::string key_;
-};
-
-/// A parsed configuration document; throws ConfigError for a missing file or a
-/// TOML syntax error (with the parser's line).
+/// A parsed configuration document; throws ConfigError for a file that cannot
+/// be read ("cannot be read; check the path ...") or a TOML syntax error
+/// ("not valid TOML: ...", at the parser's line and column).
 toml::table parse_config_file(const std::string& path);
 toml::table parse_config_string(std::string_view text, const std::string& name);
 
@@ -85,4 +74,4 @@ class ConfigTable {
   std::vector<std::string> seen_;
 };
 
-}  // namespace cia402
+}  // namespace config

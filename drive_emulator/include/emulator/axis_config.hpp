@@ -1,8 +1,8 @@
 #pragma once
 // Per-axis settings of the physical model: encoder, gearbox, switches, travel.
 //
-// Every field has the default of the paper's robot (DESIGN.md, "The physical
-// model"): a 4000-line encoder with x4 quadrature (16000 counts per motor
+// Every field has the default of the paper's robot (docs/ARCHITECTURE.md,
+// "The physical model"): a 4000-line encoder with x4 quadrature (16000 counts per motor
 // revolution) and one index pulse per revolution, a 1:100 harmonic reducer
 // without backlash, and a micro switch as home switch. Geometry is given in SI
 // on the output shaft (rad) and, for switch imperfections, as travel at the
@@ -12,6 +12,8 @@
 #include <numbers>
 #include <string>
 #include <string_view>
+
+#include "cia402/homing_method.hpp"
 
 namespace emulator {
 
@@ -59,17 +61,9 @@ struct SwitchConfig {
   static SwitchConfig of_type(SwitchType type);
 };
 
-/// Geometry of the home switch, as the CiA 402 method families assume it
-/// (reference section 1): positive (active for x >= edge; methods 3, 4, 19,
-/// 20), negative (active for x <= edge; 5, 6, 21, 22), or a cam window active
-/// on [lower, upper] with edges L and U (7-14, 23-30).
-enum class HomeSwitchGeometry : std::uint8_t {
-  Positive,
-  Negative,
-  Cam,
-};
-
-std::string_view to_string(HomeSwitchGeometry geometry);
+/// Geometry of the home switch: the profile's one definition
+/// (cia402/homing_method.hpp), which the method table also uses.
+using cia402::HomeSwitchGeometry;
 
 struct HomeSwitchConfig {
   bool present = true;

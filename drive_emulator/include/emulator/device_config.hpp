@@ -3,13 +3,14 @@
 // of its parameter objects (in drive units: counts, counts/s, counts/s², ms),
 // the reactions the profile leaves to the manufacturer, and the default PDO
 // set. Every field has a usable default; the defaults reproduce the project's
-// choices (homing reference DEFAULTs, the project issue "CiA 402 drive emulator").
+// choices (docs/HOMING.md describes the homing ones).
 
 #include <cstdint>
 #include <limits>
 #include <string>
 
 #include "canopen/od_communication.hpp"
+#include "cia402/device_errors.hpp"
 #include "cia402/objects.hpp"
 #include "emulator/drive_firmware.hpp"
 #include "emulator/drive_state_machine.hpp"
@@ -34,7 +35,7 @@ enum class DisableOption : std::int16_t {
 };
 
 /// 0x605D halt option code (controlword bit 8 in pp, pv, csp; homing always
-/// stops with 0x609A, reference section 4).
+/// stops with 0x609A).
 enum class HaltOption : std::int16_t {
   SlowDownRamp = 1,
   QuickStopRamp = 2,
@@ -44,7 +45,7 @@ enum class HaltOption : std::int16_t {
 
 /// What a limit switch (0x60FD bit 0/1) does outside homing mode, when the
 /// axis moves toward it. In homing mode the homing engine owns the limits
-/// (reference section 5.4).
+/// (docs/HOMING.md, "Homing status bits").
 enum class LimitSwitchReaction : std::uint8_t {
   /// DEFAULT: stop on the quick stop ramp 0x6085, statusword bit 11 (internal
   /// limit active), no motion further toward the active limit (set-points and
@@ -73,17 +74,13 @@ enum class Tpdo3Content : std::uint8_t {
   DigitalInputs,
   /// touch probe status 0x60B9 + touch probe 1 positive value 0x60BA + touch
   /// probe 1 positive edge counter 0x60D5 (16 + 32 + 16 bits): for homing by
-  /// the master with a touch probe (reference section 7).
+  /// the master with a touch probe (docs/HOMING.md, "Touch probe homing").
   TouchProbe1,
 };
 
-/// EMCY / 0x603F codes the device raises besides the homing errors
-/// (HomingError, 0xFF01..0xFF09, manufacturer-specific).
-enum class DeviceErrorCode : std::uint16_t {
-  FollowingError = 0x8611,  ///< CiA 402: |0x60F4| > 0x6065 for longer than 0x6066
-  ReferenceLimit = 0x8612,  ///< CiA 402: a limit switch reached (LimitSwitchReaction::Fault)
-  IncrementalSensor1Fault = 0x7305,  ///< CiA 402: the encoder's index check failed (Axis::encoder_error)
-};
+/// EMCY / 0x603F codes the device raises besides the homing errors: the
+/// profile's table (cia402/device_errors.hpp).
+using cia402::DeviceErrorCode;
 
 /// The default PDO communication parameters written into 0x1400.. / 0x1800...
 struct PdoDefaults {
@@ -111,7 +108,7 @@ struct DeviceConfig {
   /// The control cycle and the homing engine's configuration. The project's
   /// DEFAULT (the project issue): homing bits 12 and 10 rise together when
   /// the axis stands still after homing (AttainedReporting::AtStandstill);
-  /// AtLatch gives the reference's 0,1,0 while braking.
+  /// AtLatch shows 0,1,0 while braking.
   FirmwareConfig firmware = [] {
     FirmwareConfig c;
     c.homing.attained_reporting = AttainedReporting::AtStandstill;

@@ -12,7 +12,7 @@
 //   [axis.firmware]         control cycle, homing engine choices, 0x6065.. defaults
 //
 // Every key is optional; an absent key (or table) takes the paper's default
-// (DESIGN.md "The physical model"). Angles are output-shaft degrees (`_deg`),
+// (docs/ARCHITECTURE.md, "The physical model"). Angles are output-shaft degrees (`_deg`),
 // switch imperfections micrometres at the actuator (`_um`), drive quantities
 // in drive units (counts, counts/s, counts/s²). examples/robot.toml documents
 // every key with its unit, range and source in the paper.
@@ -23,7 +23,7 @@
 // 0x6099, 0x609A and 0x607C (the drive was commissioned with them; a master
 // writes them anyway).
 //
-// Errors: cia402::ConfigError naming the file, line, dotted key and the
+// Errors: config::ConfigError naming the file, line, dotted key and the
 // allowed range; unknown keys in a physics table are errors too (each table's
 // finish() is called), so a typo never falls back to a default silently.
 
@@ -34,8 +34,8 @@
 
 #include <toml++/toml.h>
 
-#include "cia402/config_table.hpp"
-#include "cia402/robot_config.hpp"
+#include "config/config_table.hpp"
+#include "cia402/robot_config_reader.hpp"
 #include "emulator/axis_config.hpp"
 #include "emulator/device_config.hpp"
 
@@ -61,8 +61,8 @@ struct RobotSetup {
 /// [axis.limits] of one [[axis]] table (`axis_table`; its own keys are not
 /// touched and its finish() is not called) on top of `settings`'s encoder,
 /// gear ratio and travel. The result passes `validate()`; the hard stops are
-/// the travel ends. Throws cia402::ConfigError.
-AxisConfig load_axis_physics(cia402::ConfigTable& axis_table, const cia402::AxisSettings& settings);
+/// the travel ends. Throws config::ConfigError.
+AxisConfig load_axis_physics(config::ConfigTable& axis_table, const cia402::AxisSettings& settings);
 
 /// Reads [axis.firmware] into the device's configuration: node-ID, identity
 /// (serial number = node-ID), the homing engine's index period (from the
@@ -70,25 +70,24 @@ AxisConfig load_axis_physics(cia402::ConfigTable& axis_table, const cia402::Axis
 /// `settings.homing`, and the parameter defaults. Also sets
 /// `physics.following_error_window_counts` to 0x6065's default, so the axis
 /// model's blocked detection (used by homing) and the device's following
-/// error supervision use one window. Throws cia402::ConfigError.
-DeviceConfig load_device_config(cia402::ConfigTable& axis_table, const cia402::AxisSettings& settings,
+/// error supervision use one window. Throws config::ConfigError.
+DeviceConfig load_device_config(config::ConfigTable& axis_table, const cia402::AxisSettings& settings,
                                 AxisConfig& physics);
 
 /// Both of the above.
-DriveSetup load_drive_setup(cia402::ConfigTable& axis_table, const cia402::AxisSettings& settings);
+DriveSetup load_drive_setup(config::ConfigTable& axis_table, const cia402::AxisSettings& settings);
 
 /// The drive a node gets when the file does not list it: what an [[axis]]
 /// with only `node = N` gives (name "axisN").
 DriveSetup default_drive_setup(std::uint8_t node);
 
 /// Reads a whole robot configuration file (cia402::load_robot_settings plus
-/// the physics of every axis). Throws cia402::ConfigError.
+/// the physics of every axis). Throws config::ConfigError.
 RobotSetup load_robot_setup(const std::string& path);
 RobotSetup parse_robot_setup(const toml::table& document, const std::string& source);
 
-/// The home switch geometry the CiA 402 method family of `method` assumes
-/// (reference section 1): 3, 4, 19, 20 positive; 5, 6, 21, 22 negative;
-/// 7-14, 23-30 cam; none for the others (limit switch, index-only, 35/37).
-std::optional<HomeSwitchGeometry> geometry_of_method(int method);
+/// The home switch geometry a method assumes: the profile's table
+/// (cia402::geometry_of_method), used here for the home switch's default.
+using cia402::geometry_of_method;
 
 }  // namespace emulator

@@ -1,5 +1,6 @@
 #pragma once
-// What the drive firmware can know about its axis (DESIGN.md principle 4): the
+// What the drive firmware can know about its axis (docs/ARCHITECTURE.md,
+// "Firmware sees sensors, never truth"): the
 // encoder count, the index pulse, the home and limit switch inputs after wiring
 // and polarity, and the edges of those signals with their hardware latches.
 // Nothing here carries the true position.
@@ -8,6 +9,7 @@
 #include <string_view>
 
 #include "canopen/time.hpp"
+#include "cia402/touch_probe_bits.hpp"
 
 namespace emulator {
 
@@ -39,13 +41,6 @@ struct EdgeEvent {
   double velocity = 0.0;
 };
 
-/// 0x60FD digital inputs bits (CiA 402).
-enum class DigitalInput : std::uint32_t {
-  NegativeLimitSwitch = 1U << 0,
-  PositiveLimitSwitch = 1U << 1,
-  HomeSwitch = 1U << 2,
-};
-
 /// The current levels the firmware reads.
 struct SensorView {
   std::int64_t encoder_count = 0;  ///< counts since power-on (x4 quadrature)
@@ -56,9 +51,10 @@ struct SensorView {
 
   /// 0x60FD layout: bit 0 negative limit, bit 1 positive limit, bit 2 home.
   std::uint32_t digital_inputs() const {
-    return (negative_limit ? static_cast<std::uint32_t>(DigitalInput::NegativeLimitSwitch) : 0U) |
-           (positive_limit ? static_cast<std::uint32_t>(DigitalInput::PositiveLimitSwitch) : 0U) |
-           (home_input ? static_cast<std::uint32_t>(DigitalInput::HomeSwitch) : 0U);
+    using cia402::DigitalInput;
+    return (negative_limit ? cia402::bit(DigitalInput::NegativeLimitSwitch) : 0U) |
+           (positive_limit ? cia402::bit(DigitalInput::PositiveLimitSwitch) : 0U) |
+           (home_input ? cia402::bit(DigitalInput::HomeSwitch) : 0U);
   }
 
   bool level(Signal signal) const;

@@ -1,8 +1,8 @@
 #pragma once
 // Touch probe 1 and 2 (CiA 402 objects 0x60B8-0x60BD, 0x60D0-0x60D8), fed by
 // the axis's edge events so that every latch is the exact hardware latch.
-// Reference: ../shared/reference/cia402-homing.md, section 7 (DEFAULT
-// behaviour of Beckhoff AX8000 / EP7211 and the CiA descriptions).
+// Behaviour as Beckhoff AX8000 / EP7211 and the CiA descriptions give it;
+// docs/HOMING.md, "Touch probe homing", shows how the master uses them.
 //
 // Function 0x60B8 (TP1 in bits 0-7, TP2 the same in bits 8-15):
 //   bit 0 enable, bit 1 continuous (0 = first event only), bits 2-3 source
@@ -28,15 +28,9 @@ namespace emulator {
 using TouchProbeFunction = cia402::TouchProbeFunction;
 using TouchProbeStatus = cia402::TouchProbeStatus;
 
-/// Values of 0x60D0:1/2 this drive accepts (manufacturer-defined list; these
-/// follow Beckhoff AX8000). 6 (software zero impulse) is not offered.
-enum class TouchProbeSource : std::int16_t {
-  Input1 = 1,
-  Input2 = 2,
-  Input3 = 3,
-  Input4 = 4,
-  EncoderIndex = 5,
-};
+/// Values of 0x60D0:1/2 this drive accepts (cia402/touch_probe_bits.hpp,
+/// shared with the master that writes them).
+using TouchProbeSource = cia402::TouchProbeSource;
 
 struct TouchProbeConfig {
   /// What the drive's touch probe inputs 1-4 are wired to. Input 1 is TP1's

@@ -3,7 +3,7 @@
 //
 // The robot configuration (examples/robot.toml) is shared by the emulator, the
 // master and this library; each reads its own top-level table and ignores the
-// others. Every error names the file, line, key, the value and the allowed
+// others (config/ is the one TOML reader and error type they share). Every error names the file, line, key, the value and the allowed
 // range, and the loader reports all of them at once.
 //
 //   [kinematics]
@@ -37,20 +37,14 @@
 #include <string_view>
 #include <vector>
 
+#include "config/config_error.hpp"
 #include "kinematics/robot.hpp"
 
 namespace kinematics {
 
-struct ConfigError {
-  std::string file;
-  std::uint32_t line = 0;    ///< 1-based; 0 when the error has no place in the file
-  std::uint32_t column = 0;  ///< 1-based; 0 when unknown
-  std::string key;           ///< dotted path, e.g. "kinematics.joint[2].alpha_deg"
-  std::string message;       ///< what is wrong, with the value and the allowed range
-
-  /// "robot.toml:14:1: kinematics.joint[2].alpha_deg: ..."
-  [[nodiscard]] std::string to_string() const;
-};
+/// One error of the section: file, line, column, dotted key ("kinematics.joint[2].alpha_deg")
+/// and what is wrong with the allowed range; what() is "robot.toml:14:1: key: message".
+using ConfigError = config::ConfigError;
 
 struct RobotConfig {
   std::optional<Robot> robot;  ///< set when errors is empty

@@ -7,7 +7,8 @@
 // Three sources, asked in this order:
 //  - the manufacturer-specific homing error codes of the project's drive
 //    (0xFF01..0xFF09, cia402/homing_errors.hpp, the table the drive uses too);
-//  - the CiA 402 codes a servo drive uses (IEC 61800-7-201 annex, "error code"):
+//  - the CiA 402 codes a servo drive uses (cia402/device_errors.hpp, the table
+//    the drive raises its codes from):
 //    0x8611 following error, 0x8612 reference limit, ...;
 //  - the generic CiA 301 table (canopen::emcy_code_name), then the code's class.
 

@@ -32,7 +32,7 @@ inline constexpr canopen::Duration kHomingTimeoutFixed = std::chrono::seconds(2)
 
 /// The touch-probe homing (Master::home_by_touch_probe) that homes where CiA
 /// 402 method `method` does, for the switch + index methods 3-14: the search
-/// direction, the edge and Df of the method's table (reference 2.2, 2.3).
+/// direction, the edge and Df of the method's row (cia402/homing_method.hpp).
 /// Cam methods 7-14 search only in D0: the master does not reverse at a limit.
 /// nullopt for every other method.
 struct ProbeGeometry {
@@ -49,7 +49,7 @@ bool homing_method_uses_index(std::int8_t method);
 
 /// The switch-edge-to-index distance d of a switch + index homing (0x2000:1)
 /// judged against the index period P and the margin m = fraction x P
-/// (reference section 8): too close when d < m or d > P - m, where one more or
+/// (docs/HOMING.md, "Where the index lies"): too close when d < m or d > P - m, where one more or
 /// one less switch repeatability error lands the home one index period away.
 struct IndexDistanceVerdict {
   std::int64_t distance = 0;      ///< d, counts

@@ -340,6 +340,7 @@ class Master {
   NodeState& node_state(std::uint8_t node);
   canopen::SdoClient& sdo(std::uint8_t node);
   void write_controlword(std::uint8_t node, std::uint16_t controlword, FailureDone done);
+  void write_homing_method(std::uint8_t node, std::int8_t method, FailureDone done);
   void drive_step(std::uint8_t node, cia402::DriveState target, int steps_left, FailureDone done);
   void read_fault(std::uint8_t node, std::function<void(std::uint16_t, std::string)> done);
   template <class T>

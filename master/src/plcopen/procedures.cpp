@@ -10,6 +10,9 @@
 
 namespace master::plcopen {
 
+using cia402::HomeSwitchGeometry;
+using cia402::HomingSignal;
+
 namespace od402 = cia402::od;
 
 namespace {
@@ -35,14 +38,11 @@ ErrorId check_standstill(const Axis& axis, std::string_view block, std::string& 
   return ErrorId::None;
 }
 
-ErrorId check_geometry(const Crossing& c, SwitchGeometry g, std::string& why) {
-  const bool ok = g == SwitchGeometry::Positive   ? ((c.final_direction < 0) != c.entering)
-                  : g == SwitchGeometry::Negative ? ((c.final_direction > 0) != c.entering)
-                                                  : true;
-  if (ok)
+ErrorId check_geometry(const Crossing& c, std::optional<cia402::HomeSwitchGeometry> g, std::string& why) {
+  if (!g || crossing_possible(*g, c))
     return ErrorId::None;
   why = fmt::format("a {} home switch is never {} moving {}: choose the other SwitchMode (or its inverse)",
-                    to_string(g), c.entering ? "entered" : "left", c.final_direction > 0 ? "+" : "-");
+                    to_string(*g), c.entering ? "entered" : "left", c.final_direction > 0 ? "+" : "-");
   return ErrorId::ImpossibleSwitchMode;
 }
 
@@ -235,7 +235,7 @@ void Procedure::on_abort() {
 // ---- HomeAbsSwitch / HomeLimitSwitch / HomeRefPulse ------------------------------
 
 std::optional<std::int8_t> HomeAbsSwitch::match() const {
-  return cia402_method_for(Signal::HomeSwitch, crossing_of(in.direction, in.switch_mode), geometry, reference_pulse_);
+  return cia402_method_for(HomingSignal::HomeSwitch, crossing_of(in.direction, in.switch_mode), geometry, reference_pulse_);
 }
 
 ErrorId HomeAbsSwitch::check(std::string& why) const {
@@ -250,15 +250,15 @@ void HomeAbsSwitch::setup_drive_path(McHome& home) const { drive_path(in, home);
 
 std::optional<std::int8_t> HomeLimitSwitch::match() const {
   const Crossing c = crossing_of(in.direction, in.switch_mode);
-  return cia402_method_for(c.search_direction > 0 ? Signal::PositiveLimit : Signal::NegativeLimit, c,
-                           SwitchGeometry::Unknown, reference_pulse_);
+  return cia402_method_for(c.search_direction > 0 ? HomingSignal::PositiveLimit : HomingSignal::NegativeLimit, c,
+                           std::nullopt, reference_pulse_);
 }
 
 ErrorId HomeLimitSwitch::check(std::string& why) const {
   const Crossing c = crossing_of(in.direction, in.switch_mode);
   // A limit switch is active from its edge to the end of travel: a
   // negative limit is a "negative" switch, a positive one a "positive" switch.
-  return check_geometry(c, c.search_direction > 0 ? SwitchGeometry::Positive : SwitchGeometry::Negative, why);
+  return check_geometry(c, c.search_direction > 0 ? HomeSwitchGeometry::Positive : HomeSwitchGeometry::Negative, why);
 }
 
 std::vector<std::unique_ptr<Block>> HomeLimitSwitch::steps() {
@@ -272,12 +272,12 @@ std::optional<std::int8_t> HomeRefPulse::match() const {
   switch (reference) {
     case Reference::None: {
       const int dir = (in.direction == Direction::Positive || in.direction == Direction::SwitchPositive) ? +1 : -1;
-      return cia402_method_for(Signal::Index, Crossing{dir, dir, true, false}, SwitchGeometry::Unknown, true);
+      return cia402_method_for(HomingSignal::None, Crossing{dir, dir, true, false}, std::nullopt, true);
     }
-    case Reference::HomeSwitch: return cia402_method_for(Signal::HomeSwitch, c, geometry, true);
+    case Reference::HomeSwitch: return cia402_method_for(HomingSignal::HomeSwitch, c, geometry, true);
     case Reference::LimitSwitch:
-      return cia402_method_for(c.search_direction > 0 ? Signal::PositiveLimit : Signal::NegativeLimit, c,
-                               SwitchGeometry::Unknown, true);
+      return cia402_method_for(c.search_direction > 0 ? HomingSignal::PositiveLimit : HomingSignal::NegativeLimit, c,
+                               std::nullopt, true);
   }
   return std::nullopt;
 }
@@ -288,7 +288,7 @@ ErrorId HomeRefPulse::check(std::string& why) const {
     case Reference::None: return ErrorId::None;
     case Reference::HomeSwitch: return check_geometry(c, geometry, why);
     case Reference::LimitSwitch:
-      return check_geometry(c, c.search_direction > 0 ? SwitchGeometry::Positive : SwitchGeometry::Negative, why);
+      return check_geometry(c, c.search_direction > 0 ? HomeSwitchGeometry::Positive : HomeSwitchGeometry::Negative, why);
   }
   return ErrorId::None;
 }

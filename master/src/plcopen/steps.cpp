@@ -1,7 +1,7 @@
 // The master-driven homing steps: profile velocity (mode 3) moves, switch
 // states from the TPDO image (0x60FD in TPDO3, sent on change), exact
-// positions from the touch probes. The motion follows the reference's
-// DEFAULT sequences (cia402-homing.md 3.2-3.4): find the switch at the search
+// positions from the touch probes. The motion follows the sequences of
+// docs/HOMING.md ("Master-driven homing"): find the switch at the search
 // velocity, stop, get into the region R before the edge at the creep
 // velocity, cross the edge at the creep velocity with the probe armed.
 
@@ -10,6 +10,7 @@
 #include <cstdlib>
 
 #include "cia402/objects.hpp"
+#include "cia402/touch_probe_bits.hpp"
 #include "master/plcopen/homing.hpp"
 
 namespace master::plcopen {
@@ -19,33 +20,37 @@ using namespace std::chrono_literals;
 
 namespace {
 
-// 0x60B8 touch probe function (TP1 bits 0-7, TP2 the same + 8), reference section 7.
-constexpr std::uint16_t kTpEnable = 1U << 0;
-constexpr std::uint16_t kTpSourceIndex = 1U << 2;
-constexpr std::uint16_t kTpSourceFrom60D0 = 2U << 2;
-constexpr std::uint16_t kTpRising = 1U << 4;
-constexpr std::uint16_t kTpFalling = 1U << 5;
-constexpr unsigned kTp2Shift = 8;
-// 0x60B9 touch probe status.
-constexpr std::uint16_t kTp1RisingStored = 1U << 1;
-constexpr std::uint16_t kTp1FallingStored = 1U << 2;
-constexpr std::uint16_t kTp2RisingStored = 1U << (1 + kTp2Shift);
-// 0x60D0:1 values (manufacturer list, Beckhoff AX8000 numbering): touch probe inputs 1, 3, 4
-// are the home switch, the negative and the positive limit switch.
-constexpr std::int16_t kProbeInputHome = 1;
-constexpr std::int16_t kProbeInputNegativeLimit = 3;
-constexpr std::int16_t kProbeInputPositiveLimit = 4;
+using cia402::DigitalInput;
+using cia402::HomingSignal;
+using cia402::TouchProbeFunction;
+using cia402::TouchProbeSource;
+using cia402::TouchProbeStatus;
+
+// 0x60B8 / 0x60B9 bits of touch probe 1 and 2 (cia402/touch_probe_bits.hpp).
+constexpr std::uint16_t kTpEnable = cia402::bit(TouchProbeFunction::Enable);
+constexpr std::uint16_t kTpSourceIndex = cia402::bit(TouchProbeFunction::SourceIndex);
+constexpr std::uint16_t kTpSourceFrom60D0 = cia402::bit(TouchProbeFunction::SourceFrom60D0);
+constexpr std::uint16_t kTpRising = cia402::bit(TouchProbeFunction::RisingEdge);
+constexpr std::uint16_t kTpFalling = cia402::bit(TouchProbeFunction::FallingEdge);
+constexpr std::uint16_t kTp1RisingStored = cia402::bit(TouchProbeStatus::RisingEdgeStored);
+constexpr std::uint16_t kTp1FallingStored = cia402::bit(TouchProbeStatus::FallingEdgeStored);
+constexpr std::uint16_t kTp2RisingStored = cia402::touch_probe_bits(2, cia402::bit(TouchProbeStatus::RisingEdgeStored));
+// 0x60D0:1 values: the project drive's touch probe inputs 1, 3, 4 are the
+// home switch, the negative and the positive limit switch.
+constexpr std::int16_t kProbeInputHome = cia402::value(TouchProbeSource::Input1);
+constexpr std::int16_t kProbeInputNegativeLimit = cia402::value(TouchProbeSource::Input3);
+constexpr std::int16_t kProbeInputPositiveLimit = cia402::value(TouchProbeSource::Input4);
 // 0x60FD digital inputs.
-constexpr std::uint32_t kNegativeLimit = 1U << 0;
-constexpr std::uint32_t kPositiveLimit = 1U << 1;
-constexpr std::uint32_t kHomeSwitch = 1U << 2;
+constexpr std::uint32_t kNegativeLimit = cia402::bit(DigitalInput::NegativeLimitSwitch);
+constexpr std::uint32_t kPositiveLimit = cia402::bit(DigitalInput::PositiveLimitSwitch);
+constexpr std::uint32_t kHomeSwitch = cia402::bit(DigitalInput::HomeSwitch);
 
 constexpr std::int8_t kProfileVelocity = 3;
 /// How long a standing axis may stay silent on TPDO4 (it sends on change).
 constexpr canopen::Duration kRestSilence = 300ms;
 
 std::uint16_t tp2_index_rising() {
-  return static_cast<std::uint16_t>((kTpEnable | kTpSourceIndex | kTpRising) << kTp2Shift);
+  return cia402::touch_probe_bits(2, kTpEnable | kTpSourceIndex | kTpRising);
 }
 
 std::string label(const Axis& a) { return a.settings().name; }
@@ -107,8 +112,8 @@ ErrorId StepSwitch::on_start(std::string& why) {
   crossing_ = crossing_of(in.direction, in.switch_mode);
   if (crossing_.fast)
     vz_ = vsw_;  // On / Off: the first crossing at the search velocity
-  signal_ = !limit_switch_ ? Signal::HomeSwitch
-                           : (crossing_.search_direction > 0 ? Signal::PositiveLimit : Signal::NegativeLimit);
+  signal_ = !limit_switch_ ? HomingSignal::HomeSwitch
+                           : (crossing_.search_direction > 0 ? HomingSignal::PositiveLimit : HomingSignal::NegativeLimit);
   const DriveImage* d = axis_.image();
   if (d == nullptr || !d->has_position() || d->received[2] == 0) {
     why = fmt::format("{}: no TPDO2/TPDO3 from the drive yet (position, digital inputs): bring the node up first",
@@ -128,8 +133,8 @@ ErrorId StepSwitch::on_start(std::string& why) {
   seq_.clear();
   prepare_profile_velocity(axis_, seq_, acc_);
   seq_.add([this] { return axis_.write_u16(od402::k60b8_touch_probe_function, 0, 0); });
-  if (signal_ != Signal::HomeSwitch) {
-    const std::int16_t source = signal_ == Signal::NegativeLimit ? kProbeInputNegativeLimit : kProbeInputPositiveLimit;
+  if (signal_ != HomingSignal::HomeSwitch) {
+    const std::int16_t source = signal_ == HomingSignal::NegativeLimit ? kProbeInputNegativeLimit : kProbeInputPositiveLimit;
     seq_.add([this, source] { return axis_.write_i16(od402::k60d0_touch_probe_source, 1, source); });
   } else {
     seq_.add([this] { return axis_.write_i16(od402::k60d0_touch_probe_source, 1, kProbeInputHome); });
@@ -144,10 +149,10 @@ ErrorId StepSwitch::on_start(std::string& why) {
 
 bool StepSwitch::signal_on(const DriveImage& d) const {
   switch (signal_) {
-    case Signal::HomeSwitch: return (d.digital_inputs & kHomeSwitch) != 0;
-    case Signal::NegativeLimit: return (d.digital_inputs & kNegativeLimit) != 0;
-    case Signal::PositiveLimit: return (d.digital_inputs & kPositiveLimit) != 0;
-    case Signal::Index: return false;
+    case HomingSignal::HomeSwitch: return (d.digital_inputs & kHomeSwitch) != 0;
+    case HomingSignal::NegativeLimit: return (d.digital_inputs & kNegativeLimit) != 0;
+    case HomingSignal::PositiveLimit: return (d.digital_inputs & kPositiveLimit) != 0;
+    case HomingSignal::None: return false;
   }
   return false;
 }
@@ -171,13 +176,13 @@ bool StepSwitch::at_rest(const DriveImage& d) const { return standing(axis_, d, 
 // once (HomeAbsSwitch uses the limits as reversal signals); anywhere else it
 // ends the step. The limit that is the step's own signal does not count.
 bool StepSwitch::check_limits(const DriveImage& d) {
-  const bool nl = (d.digital_inputs & kNegativeLimit) != 0 && signal_ != Signal::NegativeLimit;
-  const bool pl = (d.digital_inputs & kPositiveLimit) != 0 && signal_ != Signal::PositiveLimit;
+  const bool nl = (d.digital_inputs & kNegativeLimit) != 0 && signal_ != HomingSignal::NegativeLimit;
+  const bool pl = (d.digital_inputs & kPositiveLimit) != 0 && signal_ != HomingSignal::PositiveLimit;
   const bool ahead = (moving_ < 0 && nl) || (moving_ > 0 && pl);
   if (!ahead)
     return true;
   const char* which = moving_ < 0 ? "negative" : "positive";
-  if (phase_ == Phase::Locate && signal_ == Signal::HomeSwitch && !reversed_) {
+  if (phase_ == Phase::Locate && signal_ == HomingSignal::HomeSwitch && !reversed_) {
     axis_.logger()->info("{}: {} limit switch reached while searching the home switch: reversing", label(axis_),
                          which);
     reversed_ = true;
@@ -482,7 +487,7 @@ void StepRefPulse::on_cycle() {
               ErrorId::ReferencePulseNotFound,
               fmt::format("{}: StepRefPulse: the index latched at {} counts lies {} counts beyond the edge at {} "
                           "(must be within one index period {}): the index is too close to the switch edge for "
-                          "the master to arm the probe in time; move the switch (reference section 8) or creep slower",
+                          "the master to arm the probe in time; move the switch (docs/HOMING.md, \"Where the index lies\") or creep slower",
                           label(axis_), recorded_, beyond, *edge_, period));
         }
       }
@@ -532,7 +537,7 @@ ErrorId FinishHoming::on_start(std::string& why) {
     return ErrorId::None;
   const PendingReference ref = *axis_.pending_reference;
   // At rest: s = 0x6064 now; 0x607C = SetPosition + s - recorded; method 37
-  // makes s read 0x607C, so `recorded` reads SetPosition (reference section 6).
+  // makes s read 0x607C, so `recorded` reads SetPosition (docs/HOMING.md, method 37).
   seq_.add([this] { return axis_.write_i32(od402::k60ff_target_velocity, 0, 0); });
   seq_.add([this] { return axis_.read(od402::k6064_position_actual_value, 0); });
   seq_.add([this, ref] {

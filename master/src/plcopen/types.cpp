@@ -1,4 +1,5 @@
-// Names of the PLCopen words, and the procedure -> CiA 402 method table.
+// Names of the PLCopen words, and the procedure -> CiA 402 method mapping
+// (read off the profile's method table).
 
 #include "master/plcopen/types.hpp"
 
@@ -36,13 +37,6 @@ constexpr std::array<std::pair<std::string_view, SwitchMode>, 10> kSwitchModes{{
     {"edge-switch-negative", SwitchMode::EdgeSwitchNegative},
     {"edge-on-inverse", SwitchMode::EdgeOnInverse},
     {"edge-off-inverse", SwitchMode::EdgeOffInverse},
-}};
-
-constexpr std::array<std::pair<std::string_view, SwitchGeometry>, 4> kGeometries{{
-    {"unknown", SwitchGeometry::Unknown},
-    {"positive", SwitchGeometry::Positive},
-    {"negative", SwitchGeometry::Negative},
-    {"cam", SwitchGeometry::Cam},
 }};
 
 }  // namespace
@@ -129,25 +123,6 @@ std::string_view to_string(SwitchMode m) {
 }
 std::optional<SwitchMode> parse_switch_mode(std::string_view text) { return parse(kSwitchModes, text); }
 
-std::string_view to_string(SwitchGeometry g) {
-  for (const auto& [n, v] : kGeometries) {
-    if (v == g)
-      return n;
-  }
-  return "?";
-}
-std::optional<SwitchGeometry> parse_geometry(std::string_view text) { return parse(kGeometries, text); }
-
-std::string_view to_string(Signal s) {
-  switch (s) {
-    case Signal::HomeSwitch: return "home switch";
-    case Signal::NegativeLimit: return "negative limit switch";
-    case Signal::PositiveLimit: return "positive limit switch";
-    case Signal::Index: return "index pulse";
-  }
-  return "?";
-}
-
 std::string_view to_string(Execution e) {
   switch (e) {
     case Execution::DriveMethod: return "drive method";
@@ -176,64 +151,39 @@ Crossing crossing_of(Direction direction, SwitchMode mode) {
   return c;
 }
 
-bool cam_edge_is_lower(const Crossing& c) {
-  return (c.entering && c.final_direction > 0) || (!c.entering && c.final_direction < 0);
-}
-
-std::optional<std::int8_t> cia402_method_for(Signal signal, const Crossing& c, SwitchGeometry geometry,
-                                             bool index) {
+std::optional<std::int8_t> cia402_method_for(cia402::HomingSignal signal, const Crossing& c,
+                                             std::optional<cia402::HomeSwitchGeometry> geometry, bool index) {
+  using cia402::HomingFamily;
   if (c.fast)
     return std::nullopt;  // every CiA 402 method creeps over the edge
-  const auto with = [index](int without_index) {
-    return static_cast<std::int8_t>(index ? without_index - 16 : without_index);
-  };
-  const int s = c.search_direction;
-  const int df = c.final_direction;
-  switch (signal) {
-    case Signal::NegativeLimit:
-      if (s < 0 && df > 0 && !c.entering)
-        return with(17);
-      return std::nullopt;
-    case Signal::PositiveLimit:
-      if (s > 0 && df < 0 && !c.entering)
-        return with(18);
-      return std::nullopt;
-    case Signal::Index:
-      return static_cast<std::int8_t>(df > 0 ? 34 : 33);
-    case Signal::HomeSwitch:
-      break;
-  }
-  switch (geometry) {
-    case SwitchGeometry::Unknown:
-      return std::nullopt;
-    case SwitchGeometry::Positive:
-      // 19/20 search + when the switch is off; a search - needs limit reversal.
-      if (s < 0)
-        return std::nullopt;
-      if (df < 0 && !c.entering)
-        return with(19);
-      if (df > 0 && c.entering)
-        return with(20);
-      return std::nullopt;
-    case SwitchGeometry::Negative:
-      if (s > 0)
-        return std::nullopt;
-      if (df > 0 && !c.entering)
-        return with(21);
-      if (df < 0 && c.entering)
-        return with(22);
-      return std::nullopt;
-    case SwitchGeometry::Cam: {
-      const bool lower = cam_edge_is_lower(c);
-      int m = 0;
-      if (s > 0)
-        m = lower ? (df < 0 ? 23 : 24) : (df < 0 ? 25 : 26);
-      else
-        m = lower ? (df > 0 ? 29 : 30) : (df > 0 ? 27 : 28);
-      return with(m);
+  if (signal == cia402::HomingSignal::HomeSwitch && !geometry)
+    return std::nullopt;
+  const auto transition = c.entering ? cia402::FinalTransition::Entering : cia402::FinalTransition::Leaving;
+  for (const cia402::HomingMethodInfo& m : cia402::homing_methods()) {
+    if (m.signal != signal || m.uses_index != index || m.family == HomingFamily::CurrentPosition)
+      continue;
+    if (m.family == HomingFamily::IndexOnly) {  // the next index pulse moving Df
+      if (m.final_direction == c.final_direction)
+        return m.number;
+      continue;
     }
+    if (m.homes_on_home_switch() && m.geometry != *geometry)
+      continue;
+    if (m.initial_direction == c.search_direction && m.final_direction == c.final_direction &&
+        m.transition == transition)
+      return m.number;
   }
   return std::nullopt;
+}
+
+bool crossing_possible(cia402::HomeSwitchGeometry geometry, const Crossing& c) {
+  const auto transition = c.entering ? cia402::FinalTransition::Entering : cia402::FinalTransition::Leaving;
+  for (const cia402::HomingMethodInfo& m : cia402::homing_methods()) {
+    if (m.homes_on_home_switch() && m.geometry == geometry && m.final_direction == c.final_direction &&
+        m.transition == transition)
+      return true;
+  }
+  return false;
 }
 
 }  // namespace master::plcopen

@@ -14,7 +14,7 @@
 //   StepRefPulse    the first index pulse (touch probe 2, source 01) moving in
 //                   Direction; after a switch step, the first index beyond the
 //                   latched edge (probe 2 armed as soon as the edge is seen;
-//                   reference section 7 on why that needs edge-to-index
+//                   docs/HOMING.md "Touch probe homing" on why that needs edge-to-index
 //                   distance > speed x latency).
 //   StepDirect      the present position (at rest) is the reference.
 //   FinishHoming    applies the sequence's SetPosition at the last recorded
@@ -87,7 +87,7 @@ class StepSwitch : public Block {
   bool at_rest(const DriveImage& d) const;
 
   bool limit_switch_;
-  Signal signal_ = Signal::HomeSwitch;
+  cia402::HomingSignal signal_ = cia402::HomingSignal::HomeSwitch;
   Crossing crossing_{};
   std::uint32_t vsw_ = 0, vz_ = 0, acc_ = 0;
   Phase phase_ = Phase::Prepare;
@@ -186,7 +186,7 @@ class StepAbort final : public Block {
 };
 
 /// PLCopen Part 1 MC_Home: the drive's configured CiA 402 method (or `method`);
-/// Position is the value the reference point reads (0x607C, reference section 6).
+/// Position is the value the reference point reads (0x607C; docs/HOMING.md, "The rebase").
 class McHome final : public Block {
  public:
   explicit McHome(Axis& axis) : Block(axis) {}
@@ -251,7 +251,7 @@ class HomeAbsSwitch : public Procedure {
  public:
   explicit HomeAbsSwitch(Axis& axis) : Procedure(axis) {}
   SearchInputs in;
-  SwitchGeometry geometry = SwitchGeometry::Unknown;
+  std::optional<cia402::HomeSwitchGeometry> geometry;  ///< nullopt: not told, master-driven
   std::string_view name() const override { return "HomeAbsSwitch"; }
 
  protected:
@@ -288,7 +288,7 @@ class HomeRefPulse final : public Procedure {
   /// The switch search before the pulse (Reference HomeSwitch / LimitSwitch);
   /// with Reference None only direction, creep_velocity, set_position and the limits count.
   SearchInputs in;
-  SwitchGeometry geometry = SwitchGeometry::Unknown;
+  std::optional<cia402::HomeSwitchGeometry> geometry;  ///< nullopt: not told, master-driven
   std::string_view name() const override { return "HomeRefPulse"; }
 
  protected:

@@ -19,12 +19,15 @@
 //     with the values kept here (infosys.beckhoff.com, tcplclib_tc3_mc2_advancedhoming).
 //   PLCopen Part 1 MC_Home (Execute, Position; Done, Busy, Active,
 //     CommandAborted, Error, ErrorID), as in Beckhoff MC3 and CODESYS SML.
-//   ../shared/reference/cia402-homing.md, sections 2, 3 and 9.
+//   docs/HOMING.md: the CiA 402 methods as this project implements them, and
+//     which PLCopen procedure each one is.
 
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
+
+#include "cia402/homing_method.hpp"
 
 namespace master::plcopen {
 
@@ -103,20 +106,11 @@ enum class SwitchMode : std::uint8_t {
 std::string_view to_string(SwitchMode m);
 std::optional<SwitchMode> parse_switch_mode(std::string_view text);
 
-/// Where the home switch is active (what CiA 402's method families assume;
-/// PLCopen does not need it, the mapping to a drive method does).
-enum class SwitchGeometry : std::uint8_t {
-  Unknown,   ///< not told: always master-driven
-  Positive,  ///< active above its edge (methods 3, 4, 19, 20)
-  Negative,  ///< active below its edge (5, 6, 21, 22)
-  Cam,       ///< active between two edges (7-14, 23-30)
-};
-std::string_view to_string(SwitchGeometry g);
-std::optional<SwitchGeometry> parse_geometry(std::string_view text);
-
-/// The reference signal a search step watches (0x60FD bits 0-2, or the index).
-enum class Signal : std::uint8_t { HomeSwitch, NegativeLimit, PositiveLimit, Index };
-std::string_view to_string(Signal s);
+/// Where the home switch is active is the profile's HomeSwitchGeometry
+/// (cia402/homing_method.hpp); PLCopen does not need it, the mapping to a
+/// drive method does. Not told (nullopt): always master-driven. The
+/// reference signal a search step watches is cia402::HomingSignal (HomeSwitch
+/// or a limit switch; None for the reference pulse alone).
 
 /// The final crossing a switch search homes on: the edge crossed moving
 /// `final_direction` (+1/-1) into the signal (`entering`) or out of it.
@@ -144,7 +138,7 @@ enum class ExecutionPreference : std::uint8_t { Auto, DriveMethod, MasterDriven 
 /// The CiA 402 method that does exactly what a switch search does, or nullopt.
 ///
 /// A method matches when it homes on the same edge crossed the same way
-/// (reference section 1, "Edge E"), starts the same way (its initial
+/// (docs/HOMING.md, "Terms": edge E), starts the same way (its initial
 /// direction with the switch inactive equals the search direction; its first
 /// motion with the switch active is always toward the edge), and needs none
 /// of what only the master can do (On/Off at search speed, limit reversal
@@ -169,11 +163,17 @@ enum class ExecutionPreference : std::uint8_t { Auto, DriveMethod, MasterDriven 
 /// | HomeRefPulse alone, Direction negative / positive         | -         | 33 / 34 |
 /// | HomeDirect                                                | -         | 37 (35) |
 /// (n) = with a reference pulse step after the switch step.
-std::optional<std::int8_t> cia402_method_for(Signal signal, const Crossing& crossing,
-                                             SwitchGeometry geometry, bool index);
+///
+/// Read off the method table (cia402::homing_methods()): the row with the
+/// signal, the geometry (home switch methods), D0 = search direction, Df and
+/// the transition of the crossing, and an index exactly when `index`.
+std::optional<std::int8_t> cia402_method_for(cia402::HomingSignal signal, const Crossing& crossing,
+                                             std::optional<cia402::HomeSwitchGeometry> geometry, bool index);
 
-/// The CiA 402 cam methods whose edge is L: entering moving + or leaving
-/// moving -; U otherwise. Exposed for the tests' table checks.
-bool cam_edge_is_lower(const Crossing& crossing);
+/// Whether a home switch of `geometry` can be crossed that way at all (some
+/// CiA 402 method of the geometry homes on that final crossing): a positive
+/// switch is left moving - and entered moving +, a negative one the reverse,
+/// a cam both ways at L and U.
+bool crossing_possible(cia402::HomeSwitchGeometry geometry, const Crossing& crossing);
 
 }  // namespace master::plcopen
