@@ -1,6 +1,6 @@
 #pragma once
 // Private to the ipc: transport: what the hub and its clients both need to know
-// about the socket path (DESIGN.md "The userspace bus"). Not installed.
+// about the socket path (docs/ARCHITECTURE.md "How a frame travels", README "Bus URIs"). Not installed.
 
 #include <sys/socket.h>
 #include <sys/un.h>

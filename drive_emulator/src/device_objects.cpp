@@ -149,7 +149,7 @@ void Cia402Device::add_objects() {
   d.add_var(od::k609a_homing_acceleration,
             parameter("Homing acceleration", Unsigned32, c.homing_acceleration));
 
-  // Touch probes (reference section 7).
+  // Touch probes (docs/HOMING.md "Touch probe homing").
   const TouchProbes& probes = firmware_.touch_probes();
   d.add_var(od::k60b8_touch_probe_function,
             spec("Touch probe function", Unsigned16, Access::ReadWrite, probes.function(), true));
@@ -198,7 +198,7 @@ void Cia402Device::add_objects() {
   d.add_var(od::k6502_supported_drive_modes, spec("Supported drive modes", Unsigned32, Access::ReadOnly, modes));
 
   // Manufacturer-specific: what the last switch + index homing measured
-  // (reference section 8; Kollmorgen AX2000 IDN 298 "home switch distance").
+  // (docs/HOMING.md "Where the index lies"; Kollmorgen AX2000 IDN 298 "home switch distance").
   const auto period = static_cast<std::uint32_t>(c.firmware.homing.index_period);
   const auto margin = static_cast<std::uint32_t>(c.firmware.homing.index_margin);
   d.add_record(od::k2000_home_switch_distance, "Home switch distance",
@@ -243,7 +243,7 @@ void Cia402Device::attach_hooks() {
     }
   });
 
-  // Homing parameters: not while a procedure runs (reference 5.4 DEFAULT);
+  // Homing parameters: not while a procedure runs (docs/HOMING.md "Homing status bits", DEFAULT);
   // the method must be one the engine offers (0 = no homing is allowed).
   const auto not_while_homing = [this](WriteRequest&) {
     return firmware_.homing().running() ? SdoAbort::DeviceState : SdoAbort::None;

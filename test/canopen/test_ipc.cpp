@@ -1,4 +1,4 @@
-// The ipc: userspace bus (DESIGN.md "The userspace bus"): the hub runs on its
+// The ipc: userspace bus (docs/ARCHITECTURE.md "How a frame travels", README "Bus URIs"): the hub runs on its
 // own thread, the clients on the test's. Nothing sleeps: every wait is a poll()
 // on a client's descriptor with a bounded timeout, and "the hub has seen X" is
 // established by a frame that went through the hub after X.

@@ -1,7 +1,8 @@
 // Homing mode (6) of the CiA 402 device, driven through its object
 // dictionary as a master would: 0x6060, 0x6098, 0x6099, 0x609A, 0x607C,
-// the 0x6040 bit-4 edge, and 0x6041 bits 13/12/10 (homing reference sections
-// 4-5), the errors with 0x603F and EMCY, the section-8 measurement in 0x2000.
+// the 0x6040 bit-4 edge, and 0x6041 bits 13/12/10 (docs/HOMING.md "Homing
+// status bits"), the errors with 0x603F and EMCY, the switch-to-index
+// measurement in 0x2000 (docs/HOMING.md "Where the index lies").
 
 #include <algorithm>
 #include <cmath>
@@ -316,7 +317,7 @@ TEST_CASE("An index pulse too close to the switch edge raises statusword bit 7 a
   CHECK(rig.get<std::int32_t>(od::k2000_home_switch_distance, od::k2000_sub2_distance_from_optimum) == d - 8000);
 }
 
-TEST_CASE("AttainedReporting::AtLatch (the reference's choice) shows 0,1,0 while braking",
+TEST_CASE("AttainedReporting::AtLatch (bit 12 at the latch) shows 0,1,0 while braking",
           "[402][device][homing]") {
   DeviceConfig config = device_test_config();
   config.firmware.homing.attained_reporting = AttainedReporting::AtLatch;

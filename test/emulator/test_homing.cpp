@@ -1,7 +1,8 @@
 // CiA 402 homing methods on the physical axis model: every method from every
-// starting condition ends at the home the method defines (reference sections
-// 2-3), errors and interruptions follow section 5.4, the status bits section
-// 5.2/5.3, the rebase section 6, the index distance section 8.
+// starting condition ends at the home the method defines (docs/HOMING.md, one
+// section per method family); errors, interruptions and the status bits as its
+// "Homing status bits", the rebase as "The rebase", the index distance as
+// "Where the index lies".
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-// Touch probes 1 and 2 (0x60B8-0x60BD, 0x60D0-0x60D8), reference section 7.
+// Touch probes 1 and 2 (0x60B8-0x60BD, 0x60D0-0x60D8), docs/HOMING.md "Touch probe homing".
 
 #include <algorithm>
 #include <cmath>

@@ -78,7 +78,7 @@ TEST_CASE("touch-probe homing: the same home as the drive's switch + index metho
           "[master][e2e][homing][probe]") {
   const std::uint64_t seed = GENERATE(1u, 7u);
   INFO("seed " << seed);
-  // Edges between index pulses (every 3.6 deg), far from them (reference section 8).
+  // Edges between index pulses (every 3.6 deg), far from them (docs/HOMING.md "Where the index lies").
   const Geometry positive{"positive", emulator::HomeSwitchGeometry::Positive, 2.258, 0, 0, -30.0};
   const Geometry negative{"negative", emulator::HomeSwitchGeometry::Negative, -2.258, 0, 0, 20.0};
   const Geometry cam_below{"cam, start below", emulator::HomeSwitchGeometry::Cam, 0, 10.0, 20.0,

@@ -1,6 +1,6 @@
 #pragma once
 // The one interface every CAN transport implements: SocketCAN, the ipc: hub
-// client, and the sim: in-memory bus. See DESIGN.md principle 3.
+// client, and the sim: in-memory bus. See docs/ARCHITECTURE.md "How a frame travels".
 
 #include <chrono>
 #include <cstddef>

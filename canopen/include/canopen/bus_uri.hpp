@@ -1,5 +1,5 @@
 #pragma once
-// Bus URIs, parsed in one place (DESIGN.md principle 3):
+// Bus URIs, parsed in one place (docs/ARCHITECTURE.md "How a frame travels"):
 //
 //   vcan0, can0, socketcan:vcan0   Linux SocketCAN raw socket on that interface
 //   ipc:NAME                       userspace hub at ${DS402_IPC_DIR:-/tmp/ds402-ipc}/NAME.sock

@@ -1,5 +1,5 @@
 #pragma once
-// One clock, two executors (DESIGN.md principle 2): RealTimeExecutor waits on
+// One clock, two executors (docs/ARCHITECTURE.md "How time works"): RealTimeExecutor waits on
 // bus file descriptors and one timerfd against the steady clock; SimExecutor
 // advances virtual time from event to event over the sim: bus. Programs and
 // libraries are written against this interface; tests pick SimExecutor.

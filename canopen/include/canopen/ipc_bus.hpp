@@ -1,5 +1,5 @@
 #pragma once
-// Client of the ipc: userspace bus (DESIGN.md "The userspace bus"): one
+// Client of the ipc: userspace bus (docs/ARCHITECTURE.md "How a frame travels", README "Bus URIs"): one
 // AF_UNIX SOCK_SEQPACKET connection to the hub; each packet is exactly one
 // Linux struct can_frame (16 bytes) or struct canfd_frame (72 bytes).
 //

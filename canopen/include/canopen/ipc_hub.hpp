@@ -1,5 +1,5 @@
 #pragma once
-// The hub of the ipc: userspace bus (DESIGN.md "The userspace bus"). It listens
+// The hub of the ipc: userspace bus (docs/ARCHITECTURE.md "How a frame travels", README "Bus URIs"). It listens
 // on an AF_UNIX SOCK_SEQPACKET socket (owner-only permissions by default), and
 // delivers every frame a client writes to every other client, in one global
 // order, never back to its sender. Each client has a bounded queue; a client

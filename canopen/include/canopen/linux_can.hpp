@@ -1,6 +1,6 @@
 #pragma once
 // Conversion between Frame and the Linux <linux/can.h> structures, the wire
-// format of SocketCAN, of the ipc: bus packets (DESIGN.md) and of pcap records
+// format of SocketCAN, of the ipc: bus packets (docs/ARCHITECTURE.md) and of pcap records
 // (LINKTYPE_CAN_SOCKETCAN). One place, so every transport lays frames out alike.
 
 #include <cstddef>

@@ -1,5 +1,5 @@
 #pragma once
-// The contract of a passive protocol engine (DESIGN.md principle 1, lely-core's
+// The contract of a passive protocol engine (docs/ARCHITECTURE.md "The passive-core contract", lely-core's
 // can_net): frames and the current time go in; frames to send go out through a
 // FrameSink; the engine tells when it next needs to be woken. It owns no socket,
 // thread, timer or clock, so the same code runs on vcan in real time and in a

@@ -1,6 +1,6 @@
 #pragma once
 // Linux SocketCAN raw socket (CAN_RAW), bound by interface name: the
-// `socketcan:vcan0` transport of DESIGN.md principle 3.
+// `socketcan:vcan0` transport of docs/ARCHITECTURE.md "How a frame travels".
 //
 // What the socket is set up with, and why:
 //   - non-blocking (SOCK_NONBLOCK): the executor polls fd(); nothing here waits;

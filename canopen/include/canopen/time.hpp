@@ -2,7 +2,7 @@
 // Time as the protocol engines see it.
 //
 // Nothing under canopen/, drive_emulator/ or kinematics/ reads a clock: time is
-// handed in by an executor (DESIGN.md principle 2). The real-time executor maps
+// handed in by an executor (docs/ARCHITECTURE.md "How time works"). The real-time executor maps
 // std::chrono::steady_clock onto this timeline; the simulation executor starts it
 // at zero and advances it from event to event.
 

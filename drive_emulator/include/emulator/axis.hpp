@@ -26,7 +26,7 @@
 // and the new time as a root of the quadratic motion, so edge times and the
 // counts latched there do not depend on the step size.
 //
-// Firmware sees sensors, never truth (DESIGN.md principle 4): `sensors()`,
+// Firmware sees sensors, never truth (docs/ARCHITECTURE.md "Firmware sees sensors, never truth"): `sensors()`,
 // `demand()`, edge events and the command functions are the firmware side;
 // everything named truth* is for tests and the accuracy study only.
 

@@ -33,14 +33,14 @@
 // Statusword 0x6041 (IEC 61800-7-201 §6.2.2): bits 0-6 from the state machine
 // (bit 4 voltage enabled, bit 5 quick stop = 1 unless Quick stop active),
 // bit 7 warning (the last homing's index pulse lay too close to the switch
-// edge, reference section 8), bit 9 remote = 1, bit 11 internal limit active
+// edge, docs/HOMING.md "Where the index lies"), bit 9 remote = 1, bit 11 internal limit active
 // (a limit switch input active, or a software position limit 0x607D acting),
 // bit 15 (manufacturer-specific) position referenced: the homing engine's
 // homed flag (Statusword::PositionReferenced), in every mode and state; set
 // when a homing references the position, cleared by the next homing start, an
 // interrupted or failed homing, NMT reset node and invalidate_home() (encoder
 // fault), and per 0x6061:
-//   homing 6: bits 13, 12, 10 of the homing engine (reference 5.2/5.3); the
+//   homing 6: bits 13, 12, 10 of the homing engine (docs/HOMING.md "Homing status bits"); the
 //     homed flag survives leaving mode 6 and Operation enabled; bits 12/13 are
 //     shown only while 0x6061 = 6.
 //   pp 1: bit 10 target reached (|0x607A target - 0x6064| <= 0x6067 at rest;

@@ -4,7 +4,7 @@
 // edge events of each control cycle, and answers with the motion command to
 // apply and, once home is found, the new position offset.
 //
-// It follows ../shared/reference/cia402-homing.md with every DEFAULT
+// It follows docs/HOMING.md with every DEFAULT
 // choice: the slow final approach (section 3.1), edges latched by hardware
 // (the EdgeEvent counts), reactions one control cycle late (the caller's
 // cycle), no return move to the home point, the home point reading 0x607C
@@ -36,7 +36,7 @@ namespace emulator {
 
 /// Homing errors, written to 0x603F (error code) and sent as EMCY: the
 /// manufacturer-specific codes 0xFF01..0xFF09 of cia402/homing_errors.hpp (one
-/// per cause of reference section 5.4); cia402::to_string names them.
+/// per cause, docs/HOMING.md "Homing status bits"); cia402::to_string names them.
 using HomingError = cia402::HomingError;
 
 /// Where the procedure stands; `status_bits` maps it onto 0x6041 bits 13, 12, 10.
@@ -69,7 +69,7 @@ enum class AttainedReporting : std::uint8_t {
   AtStandstill,
 };
 
-/// Sign convention of 0x607C (reference section 6).
+/// Sign convention of 0x607C (docs/HOMING.md "The rebase: what the home reads").
 enum class HomeOffsetConvention : std::uint8_t {
   HomeReadsOffset,         ///< DEFAULT: x_new = x_old - p_h + 0x607C
   HomeReadsNegatedOffset,  ///< VARIANT: the home point reads -0x607C

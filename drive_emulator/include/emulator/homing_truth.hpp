@@ -2,7 +2,7 @@
 // Truth side (simulation only): where a perfect homing would have put home,
 // and where the edges the last homing latched truly were. This feeds object
 // 0x4000 "Simulation only: axis truth" (cia402/objects.hpp); the firmware
-// never sees it (DESIGN.md principle 4).
+// never sees it (docs/ARCHITECTURE.md "Firmware sees sensors, never truth").
 //
 // The reference of a homing is the count a perfect homing would have latched:
 // one with switches at their nominal edges (no repeatability error; the
@@ -11,7 +11,7 @@
 // reference as a position is that state's lower boundary, and a drive homed
 // on it reads believed - true = floor(x) - x, in (-1, 0], wherever the axis
 // stands: the encoder's own quantisation, nothing of the homing. Per method
-// family (reference sections 2 and 3), with Df the final direction and
+// family (docs/HOMING.md "How the drive moves"), with Df the final direction and
 // count_entered() the state entered at an edge:
 //
 //   17-30 (switch only)  E = the nominal edge the method crosses last: the

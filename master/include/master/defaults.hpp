@@ -10,7 +10,7 @@
 namespace master {
 
 /// "vcan0" when that SocketCAN interface exists and is up, else "ipc:ds402"
-/// (DESIGN.md: containers and CI have no kernel CAN).
+/// (containers and CI have no kernel CAN: README "Bus URIs").
 std::string default_bus_uri();
 
 /// The bus to use: `given` (a --bus option or DS402_BUS) if set, else the

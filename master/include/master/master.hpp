@@ -23,7 +23,7 @@
 //   5. heartbeat consumer entry for the node; NMT start; wait for its first
 //      TPDO1 and TPDO2 (MasterOptions::first_pdo_timeout).
 //
-// Homing one axis (reference sections 5.1-5.4):
+// Homing one axis (docs/HOMING.md "Homing status bits"):
 //   fault reset if the drive is in Fault (0x603F and the last EMCY are reported);
 //   0x6060 = 6 and wait for 0x6061 = 6 in TPDO1; 0x6098 = method; Shutdown,
 //   Switch on, Enable operation (0x06, 0x07, 0x0F), each confirmed by the
@@ -35,7 +35,7 @@
 //   drive's switch-to-index measurement 0x2000 are read; the drive stays in
 //   Operation enabled, mode 6. On a time-out the homing is interrupted (0x0F).
 //
-// Touch-probe homing (home_by_touch_probe, reference section 7), all in
+// Touch-probe homing (home_by_touch_probe, docs/HOMING.md "Touch probe homing"), all in
 // profile velocity (0x6060 = 3; 0x60FF; stops with halt, controlword bit 8,
 // standstill = statusword bit 10 with halt), the home switch watched in 0x60FD
 // (TPDO3):
@@ -55,7 +55,7 @@
 //      latch (the equivalence is tested for every switch geometry);
 //   4. stop; at standstill C = 0x6064, and the drive sets the position
 //      without moving: 0x607C = C - h + home_offset, homing method 37
-//      (current position, reference 2.4) in mode 6, so that h reads
+//      (current position, docs/HOMING.md "Methods 35, 37") in mode 6, so that h reads
 //      home_offset; 0x607C and 0x6098 are then written back to the
 //      configuration's values and touch probe 1 is switched off.
 // The drive ends in Operation enabled, mode 6, homed.
@@ -187,7 +187,7 @@ struct AxisHomeReport {
   Failure failure;
   canopen::Duration duration{};
   canopen::Duration timeout{};
-  /// The home point reads 0x607C (reference section 6): counts and output degrees.
+  /// The home point reads 0x607C (docs/HOMING.md "The rebase: what the home reads"): counts and output degrees.
   std::int32_t home_offset_counts = 0;
   double home_offset_deg = 0.0;
   /// Where the axis stands after homing (it stops beyond the home point).

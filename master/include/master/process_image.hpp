@@ -51,7 +51,7 @@ namespace master {
 /// (cia402::Statusword::PositionReferenced, emulator/cia402_device.hpp), in any
 /// mode; or, for a drive without it, mode display 6 and bits 13,12 = 0,1 (CiA
 /// 402 shows bits 12/13 as homing bits only in mode 6; the drive keeps them
-/// after success until the next start, reference 5.3).
+/// after success until the next start, docs/HOMING.md "Homing status bits").
 constexpr bool statusword_homed(std::uint16_t statusword, std::int8_t mode_display) {
   if (cia402::has(statusword, cia402::Statusword::PositionReferenced))
     return true;

@@ -20,7 +20,7 @@
 // Calibration. A robot homed on its switch alone is commissioned so that the
 // nominal switch edge reads its true angle: the study writes 0x607C = the
 // nominal edge the method homes on (operate edge minus the hysteresis toward
-// the inactive side, reference section 2.2) in counts. Switch + index and the
+// the inactive side, docs/HOMING.md "How the drive moves") in counts. Switch + index and the
 // touch probe home on the index at 0 degrees (HOME), 0x607C = 0. The AND gate
 // first opens at the first index pulse inside the switch (3.6 degrees from
 // HOME for the paper's placement); the switch-only method then homes where

@@ -1,5 +1,5 @@
 #pragma once
-// The switch-to-index hazard (reference section 8). A switch + index homing
+// The switch-to-index hazard (docs/HOMING.md "Where the index lies"). A switch + index homing
 // (method 3 / 5) homes on the first index pulse after the switch edge; when
 // the edge lies close to an index pulse, the switch's repeatability error can
 // put one actuation before the pulse and the next after it, and the home
