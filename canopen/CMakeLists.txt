@@ -40,6 +40,9 @@ target_sources(canopen PRIVATE
   src/heartbeat_consumer.cpp
   src/sync.cpp
   src/emcy.cpp
+  src/lss.cpp
+  src/lss_slave.cpp
+  src/lss_master.cpp
 
   # CiA 301: PDO and the local node
   src/pdo_common.cpp

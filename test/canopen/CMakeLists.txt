@@ -28,6 +28,7 @@ ds402_test(NAME test_canopen LABEL canopen
     test_heartbeat.cpp
     test_sync.cpp
     test_emcy.cpp
+    test_lss.cpp
 
     # CiA 301: PDO and the local node
     test_pdo.cpp
