@@ -43,6 +43,8 @@ target_sources(canopen PRIVATE
   src/lss.cpp
   src/lss_slave.cpp
   src/lss_master.cpp
+  src/life_guarding.cpp
+  src/node_guarding.cpp
 
   # CiA 301: PDO and the local node
   src/pdo_common.cpp

@@ -29,6 +29,7 @@ ds402_test(NAME test_canopen LABEL canopen
     test_sync.cpp
     test_emcy.cpp
     test_lss.cpp
+    test_guarding.cpp
 
     # CiA 301: PDO and the local node
     test_pdo.cpp
