@@ -45,6 +45,7 @@ target_sources(canopen PRIVATE
   src/lss_master.cpp
   src/life_guarding.cpp
   src/node_guarding.cpp
+  src/time_stamp.cpp
 
   # CiA 301: PDO and the local node
   src/pdo_common.cpp

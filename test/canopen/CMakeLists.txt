@@ -30,6 +30,7 @@ ds402_test(NAME test_canopen LABEL canopen
     test_emcy.cpp
     test_lss.cpp
     test_guarding.cpp
+    test_time_stamp.cpp
 
     # CiA 301: PDO and the local node
     test_pdo.cpp
