@@ -14,6 +14,8 @@ namespace {
 
 constexpr std::uint16_t k1006_communication_cycle_period = 0x1006;
 constexpr std::uint16_t k1019_sync_counter_overflow = 0x1019;
+constexpr std::uint16_t k100C_guard_time = 0x100C;
+constexpr std::uint16_t k100D_life_time_factor = 0x100D;
 constexpr std::uint16_t k1029_error_behaviour = 0x1029;
 constexpr std::uint8_t k1029_communication_error = 1;
 
@@ -107,7 +109,11 @@ LocalNode::LocalNode(ObjectDictionary& dict, std::uint8_t node_id,
             EmcyProducerOptions{
                 .history_capacity = array_length(dict_, od::k1003_pre_defined_error_field),
                 .queue_capacity = config_.emcy_queue_capacity},
-            logger_) {
+            logger_),
+      life_guarding_(node_id_, logger_),
+      time_stamp_(
+          static_cast<std::uint32_t>(value_or(dict_, k1012_cob_id_time, 0, kDefaultCobIdTime)),
+          logger_) {
   heartbeat_producer_.set_send_on_state_change(config_.heartbeat_on_state_change);
   sdo_.set_enabled(false);
 
@@ -144,6 +150,7 @@ LocalNode::LocalNode(ObjectDictionary& dict, std::uint8_t node_id,
     (void)emcy_.raise(error, e.time, sink_);
   });
   heartbeat_consumer_.on_event([this](const HeartbeatEvent& e) { handle_heartbeat(e); });
+  life_guarding_.on_event([this](const LifeGuardingEvent& e) { handle_life_guarding(e); });
 
   subscriptions_.bind(dict_);
   wire_parameters();
@@ -204,8 +211,16 @@ void LocalNode::wire(std::uint16_t index, std::uint8_t sub,
 void LocalNode::wire_parameters() {
   using W = ParamWrite;
   wire<std::uint16_t>(od::k1017_producer_heartbeat_time, 0, [this](std::uint16_t ms, W) {
+    life_guarding_.set_heartbeat_producer_time(ms);
     return heartbeat_producer_.set_producer_time(ms, now_);
   });
+  wire<std::uint16_t>(k100C_guard_time, 0,
+                      [this](std::uint16_t ms, W) { return life_guarding_.set_guard_time(ms); });
+  wire<std::uint8_t>(k100D_life_time_factor, 0, [this](std::uint8_t factor, W) {
+    return life_guarding_.set_life_time_factor(factor);
+  });
+  wire<std::uint32_t>(k1012_cob_id_time, 0,
+                      [this](std::uint32_t v, W) { return time_stamp_.set_cob_id(v); });
   for (std::uint8_t s = 1; s <= heartbeat_consumer_.entry_count(); ++s) {
     wire<std::uint32_t>(od::k1016_consumer_heartbeat_time, s, [this, s](std::uint32_t v, W) {
       return heartbeat_consumer_.set_entry(s, v);
@@ -266,8 +281,14 @@ void LocalNode::load_parameters() {
   const auto u32 = [this](std::uint16_t index, std::uint8_t sub, std::uint64_t fallback) {
     return static_cast<std::uint32_t>(value_or(dict_, index, sub, fallback));
   };
-  (void)heartbeat_producer_.set_producer_time(
-      static_cast<std::uint16_t>(u32(od::k1017_producer_heartbeat_time, 0, 0)), now_);
+  const auto producer_time =
+      static_cast<std::uint16_t>(u32(od::k1017_producer_heartbeat_time, 0, 0));
+  (void)heartbeat_producer_.set_producer_time(producer_time, now_);
+  life_guarding_.set_heartbeat_producer_time(producer_time);
+  (void)life_guarding_.set_guard_time(static_cast<std::uint16_t>(u32(k100C_guard_time, 0, 0)));
+  (void)life_guarding_.set_life_time_factor(
+      static_cast<std::uint8_t>(u32(k100D_life_time_factor, 0, 0)));
+  (void)time_stamp_.set_cob_id(u32(k1012_cob_id_time, 0, kDefaultCobIdTime));
   for (std::uint8_t s = 1; s <= heartbeat_consumer_.entry_count(); ++s) {
     (void)heartbeat_consumer_.set_entry(s, u32(od::k1016_consumer_heartbeat_time, s, 0));
   }
@@ -322,6 +343,8 @@ void LocalNode::handle_state(const NmtStateChange& change) {
   const NmtState s = change.to;
   const TimePoint t = change.time;
   heartbeat_producer_.set_state(s, t);
+  life_guarding_.set_state(s);
+  time_stamp_.set_active(nmt_service_runs(s, NmtService::Time));
   sdo_.set_enabled(nmt_service_runs(s, NmtService::Sdo));
   sync_consumer_.set_active(nmt_service_runs(s, NmtService::Sync));
   sync_producer_.set_active(nmt_service_runs(s, NmtService::Sync), t);
@@ -384,26 +407,49 @@ void LocalNode::handle_heartbeat(const HeartbeatEvent& event) {
       break;
     }
     case HeartbeatEventKind::Recovered:
-    case HeartbeatEventKind::MonitoringStarted: {
-      bool any_timed_out = false;
-      for (std::uint8_t s = 1; s <= heartbeat_consumer_.entry_count(); ++s) {
-        const auto entry = heartbeat_consumer_.entry(s);
-        if (entry && entry->used() &&
-            heartbeat_consumer_.status(entry->node) == HeartbeatStatus::TimedOut) {
-          any_timed_out = true;
-        }
-      }
-      if (!any_timed_out && emcy_.is_active(EmcyCode::HeartbeatError)) {
+    case HeartbeatEventKind::MonitoringStarted:
+      if (!error_control_failing() && emcy_.is_active(EmcyCode::HeartbeatError))
         (void)emcy_.clear(EmcyCode::HeartbeatError, event.time, sink_);
-      }
       break;
-    }
     case HeartbeatEventKind::BootUp:
     case HeartbeatEventKind::StateChanged:
       break;
   }
   if (on_heartbeat_)
     on_heartbeat_(event);
+}
+
+bool LocalNode::error_control_failing() const {
+  // EMCY 0x8130 stands for both a heartbeat and a life-guarding failure: it
+  // clears when neither is left.
+  if (life_guarding_.timed_out())
+    return true;
+  for (std::uint8_t s = 1; s <= heartbeat_consumer_.entry_count(); ++s) {
+    const auto entry = heartbeat_consumer_.entry(s);
+    if (entry && entry->used() &&
+        heartbeat_consumer_.status(entry->node) == HeartbeatStatus::TimedOut) {
+      return true;
+    }
+  }
+  return false;
+}
+
+void LocalNode::handle_life_guarding(const LifeGuardingEvent& event) {
+  switch (event.kind) {
+    case LifeGuardingEventKind::Timeout: {
+      const EmcyError error{.code = EmcyCode::HeartbeatError,
+                            .register_bits = ErrorRegister::Communication};
+      (void)emcy_.raise(error, event.time, sink_);
+      nmt_.communication_error(event.time, sink_);
+      break;
+    }
+    case LifeGuardingEventKind::Recovered:
+      if (!error_control_failing() && emcy_.is_active(EmcyCode::HeartbeatError))
+        (void)emcy_.clear(EmcyCode::HeartbeatError, event.time, sink_);
+      break;
+  }
+  if (on_life_guarding_)
+    on_life_guarding_(event);
 }
 
 bool LocalNode::emcy_mirrored() const {
@@ -469,6 +515,10 @@ bool LocalNode::clear_error(EmcyCode code) {
   return cleared;
 }
 
+bool LocalNode::send_time(const TimeOfDay& time_of_day) {
+  return time_stamp_.send(time_of_day, sink_);
+}
+
 bool LocalNode::request_tpdo(std::size_t n) {
   if (n == 0 || n > tpdos_.size())
     return false;
@@ -485,7 +535,9 @@ void LocalNode::on_frame(const Frame& frame, TimePoint now, FrameSink& out) {
     return;
   sdo_.on_frame(frame, now, sink_);
   heartbeat_consumer_.on_frame(frame, now, sink_);
+  life_guarding_.on_frame(frame, now, sink_);
   sync_consumer_.on_frame(frame, now, sink_);
+  time_stamp_.on_frame(frame, now, sink_);
   for (auto& r : rpdos_)
     r->on_frame(frame, now, sink_);
   for (auto& p : tpdos_)
@@ -499,6 +551,7 @@ void LocalNode::on_time(TimePoint now, FrameSink& out) {
   sdo_.on_time(now, sink_);
   heartbeat_producer_.on_time(now, sink_);
   heartbeat_consumer_.on_time(now, sink_);
+  life_guarding_.on_time(now, sink_);
   sync_producer_.on_time(now, sink_);
   for (auto& r : rpdos_)
     r->on_time(now, sink_);
@@ -518,6 +571,7 @@ std::optional<TimePoint> LocalNode::next_deadline() const {
   consider(sdo_.next_deadline());
   consider(heartbeat_producer_.next_deadline());
   consider(heartbeat_consumer_.next_deadline());
+  consider(life_guarding_.next_deadline());
   consider(sync_producer_.next_deadline());
   consider(emcy_.next_deadline());
   for (const auto& r : rpdos_)

@@ -465,3 +465,75 @@ TEST_CASE("LocalNode on a sim: bus: SDO, heartbeat, NMT start with TPDO, reset c
   CHECK(rig.seen.frames.size() == before);
   CHECK(rig.node->nmt_state() == NmtState::PreOperational);
 }
+
+TEST_CASE("LocalNode: life guarding answers the RTR with the toggle bit; the life-guarding event "
+          "sends EMCY 0x8130 and leaves operational",
+          "[node][guarding]") {
+  ObjectDictionary od;
+  fill(od);
+  od.add_var(0x100C, {.name = "Guard time", .type = DataType::Unsigned16, .default_value = 100u});
+  od.add_var(0x100D, {.name = "Life time factor", .type = DataType::Unsigned8, .default_value = 3u});
+  LocalNode node(od, kNode, test_support::null_logger());
+  FrameQueue out;
+  node.start(t0, out);
+  node.on_frame(make_nmt_command_frame(NmtCommand::Start, kNode), at(1ms), out);
+  out.frames.clear();
+  CHECK(node.life_guarding().node_life_time() == 300ms);
+
+  node.on_frame(make_guarding_request(kNode), at(10ms), out);
+  node.on_frame(make_guarding_request(kNode), at(110ms), out);
+  CHECK(out.frames == std::vector<Frame>{Frame::make(0x705, {0x05}), Frame::make(0x705, {0x85})});
+  out.frames.clear();
+  CHECK(node.next_deadline() == at(410ms));
+  node.on_time(at(410ms), out);
+  CHECK(out.frames ==
+        std::vector<Frame>{Frame::make(0x085, {0x30, 0x81, 0x11, 0x00, 0x00, 0x00, 0x00, 0x00})});
+  CHECK(node.nmt_state() == NmtState::PreOperational);  // 0x1029 default: communication error
+  out.frames.clear();
+  node.on_frame(make_guarding_request(kNode), at(500ms), out);
+  CHECK(out.frames == std::vector<Frame>{Frame::make(0x705, {0x7F}),
+                                         Frame::make(0x085, {0, 0, 0, 0, 0, 0, 0, 0})});
+
+  // CiA 301: with a heartbeat producer time the node does not answer guarding.
+  out.frames.clear();
+  REQUIRE(sdo_write(od, 0x1017, 0, std::uint16_t{1000}) == SdoAbort::None);
+  node.on_frame(make_guarding_request(kNode), at(600ms), out);
+  CHECK(out.frames.empty());
+  CHECK_FALSE(node.life_guarding().enabled());
+}
+
+TEST_CASE("LocalNode: 0x1012 makes the node a TIME consumer / producer while TIME runs",
+          "[node][time]") {
+  ObjectDictionary od;
+  fill(od);
+  od.add_var(0x1012, {.name = "COB-ID TIME",
+                      .type = DataType::Unsigned32,
+                      .default_value = std::uint32_t{kCobIdTimeConsumer | kDefaultCobIdTime}});
+  LocalNode node(od, kNode, test_support::null_logger());
+  std::vector<TimeStampEvent> got;
+  node.on_time_stamp([&](const TimeStampEvent& e) { got.push_back(e); });
+  FrameQueue out;
+  Frame time;
+  time.id = 0x100;
+  time.len = 6;
+  encode_time_of_day(TimeOfDay{49'500'250, 15695}, time.data.data());
+  node.on_frame(time, t0, out);  // initialising: ignored
+  CHECK(got.empty());
+  node.start(t0, out);
+  node.on_frame(time, at(2ms), out);
+  REQUIRE(got.size() == 1);
+  CHECK(got[0].time_of_day == TimeOfDay{49'500'250, 15695});
+  CHECK(got[0].received == at(2ms));
+  CHECK_FALSE(node.send_time(TimeOfDay{1, 1}));  // not a producer
+
+  REQUIRE(sdo_write(od, 0x1012, 0, std::uint32_t{kCobIdTimeProducer | 0x100}) == SdoAbort::None);
+  CHECK(sdo_write(od, 0x1012, 0, std::uint32_t{0x2000'0100}) == SdoAbort::InvalidValue);
+  out.frames.clear();
+  node.on_time(at(3ms), out);
+  CHECK(node.send_time(TimeOfDay{1, 1}));
+  node.on_time(at(3ms), out);
+  REQUIRE(out.frames.size() == 1);
+  CHECK(out.frames[0] == Frame::make(0x100, {0x01, 0, 0, 0, 0x01, 0x00}));
+  node.on_frame(make_nmt_command_frame(NmtCommand::Stop, kNode), at(4ms), out);
+  CHECK_FALSE(node.send_time(TimeOfDay{1, 1}));  // stopped: TIME does not run
+}

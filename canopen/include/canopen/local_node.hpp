@@ -46,6 +46,16 @@
 // | 0x8130               | monitored node-ID | 0              | 0            |
 // | 0x8240               | received bytes    | 0              | 0            |
 //
+// Optional objects, wired when the OD has them:
+//   0x100C guard time, 0x100D life time factor: life guarding (life_guarding.hpp);
+//     the guarding RTR is answered while 0x1017 is 0 (CiA 301 §7.2.8.3.2), and
+//     the life-guarding event raises EMCY 0x8130 (bytes 3..7 all 0) and runs
+//     0x1029's error behaviour, as a heartbeat consumer timeout does; the next
+//     RTR clears it.
+//   0x1012 COB-ID TIME: TIME producer / consumer (time_stamp.hpp) in
+//     Pre-operational and Operational; what is received goes to on_time_stamp(),
+//     send_time() produces.
+//
 // At a SYNC: synchronous RPDOs write their data, then on_sync() runs, then
 // synchronous TPDOs are sampled and sent.
 //
@@ -66,6 +76,7 @@
 #include "canopen/emcy.hpp"
 #include "canopen/heartbeat_consumer.hpp"
 #include "canopen/heartbeat_producer.hpp"
+#include "canopen/life_guarding.hpp"
 #include "canopen/nmt.hpp"
 #include "canopen/nmt_slave.hpp"
 #include "canopen/od.hpp"
@@ -74,6 +85,7 @@
 #include "canopen/sdo_server.hpp"
 #include "canopen/service.hpp"
 #include "canopen/sync.hpp"
+#include "canopen/time_stamp.hpp"
 #include "canopen/tpdo.hpp"
 
 namespace canopen {
@@ -132,6 +144,12 @@ class LocalNode final : public Service {
   void on_heartbeat_event(HeartbeatConsumer::EventHandler handler) {
     on_heartbeat_ = std::move(handler);
   }
+  /// Every life-guarding event, after the node's own reaction.
+  void on_life_guarding_event(LifeGuarding::EventHandler handler) {
+    on_life_guarding_ = std::move(handler);
+  }
+  /// Every TIME received while this node consumes TIME (0x1012 bit 31).
+  void on_time_stamp(TimeStamp::Handler handler) { time_stamp_.on_time_stamp(std::move(handler)); }
 
   // --- the application's side -----------------------------------------------
   NmtState nmt_state() const noexcept { return nmt_.state(); }
@@ -144,6 +162,9 @@ class LocalNode final : public Service {
   /// emcy().raise / clear at current_time() through sink(); 0x1001/0x1003 follow at once.
   bool raise_error(const EmcyError& error);
   bool clear_error(EmcyCode code);
+  /// TimeStamp::send() through sink(): false unless 0x1012 makes this node a
+  /// TIME producer and TIME runs.
+  bool send_time(const TimeOfDay& time_of_day);
 
   // --- the engines ----------------------------------------------------------
   std::uint8_t node_id() const noexcept { return node_id_; }
@@ -155,6 +176,8 @@ class LocalNode final : public Service {
   HeartbeatConsumer& heartbeat_consumer() noexcept { return heartbeat_consumer_; }
   SyncConsumer& sync_consumer() noexcept { return sync_consumer_; }
   SyncProducer& sync_producer() noexcept { return sync_producer_; }
+  LifeGuarding& life_guarding() noexcept { return life_guarding_; }
+  TimeStamp& time_stamp() noexcept { return time_stamp_; }
   std::size_t rpdo_count() const noexcept { return rpdos_.size(); }
   std::size_t tpdo_count() const noexcept { return tpdos_.size(); }
   /// RPDO / TPDO `n`, 1-based; throws std::out_of_range.
@@ -185,6 +208,8 @@ class LocalNode final : public Service {
   void handle_sync(const SyncEvent& sync);
   void handle_rpdo_fault(const RpdoFaultEvent& event);
   void handle_heartbeat(const HeartbeatEvent& event);
+  void handle_life_guarding(const LifeGuardingEvent& event);
+  bool error_control_failing() const;
   void restore(bool communication_area);
   void mirror_emcy();
 
@@ -214,6 +239,8 @@ class LocalNode final : public Service {
   SyncConsumer sync_consumer_;
   SyncProducer sync_producer_;
   EmcyProducer emcy_;
+  LifeGuarding life_guarding_;
+  TimeStamp time_stamp_;
   std::vector<std::unique_ptr<Rpdo>> rpdos_;
   std::vector<std::unique_ptr<Tpdo>> tpdos_;
   std::vector<Entry*> communication_entries_;  // 0x1000..0x1FFF
@@ -226,6 +253,7 @@ class LocalNode final : public Service {
   StateHandler on_state_change_;
   SyncHandler on_sync_;
   HeartbeatConsumer::EventHandler on_heartbeat_;
+  LifeGuarding::EventHandler on_life_guarding_;
 };
 
 }  // namespace canopen
