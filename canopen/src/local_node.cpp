@@ -13,6 +13,7 @@ namespace canopen {
 namespace {
 
 constexpr std::uint16_t k1006_communication_cycle_period = 0x1006;
+constexpr std::uint16_t k1007_synchronous_window_length = 0x1007;
 constexpr std::uint16_t k1019_sync_counter_overflow = 0x1019;
 constexpr std::uint16_t k100C_guard_time = 0x100C;
 constexpr std::uint16_t k100D_life_time_factor = 0x100D;
@@ -235,6 +236,11 @@ void LocalNode::wire_parameters() {
   wire<std::uint32_t>(k1006_communication_cycle_period, 0, [this](std::uint32_t us, W) {
     return sync_producer_.set_cycle_period(us, now_);
   });
+  wire<std::uint32_t>(k1007_synchronous_window_length, 0, [this](std::uint32_t us, W) {
+    for (auto& r : rpdos_)
+      (void)r->set_sync_window_length(us);
+    return ParamStatus::Ok;
+  });
   wire<std::uint8_t>(k1019_sync_counter_overflow, 0, [this](std::uint8_t v, W how) {
     const ParamStatus s = sync_producer_.set_counter_overflow(v, how);
     return s != ParamStatus::Ok ? s : sync_consumer_.set_counter_overflow(v);
@@ -300,6 +306,8 @@ void LocalNode::load_parameters() {
   (void)sync_producer_.set_cycle_period(u32(k1006_communication_cycle_period, 0, 0), now_);
   (void)sync_consumer_.set_cob_id(cob_sync);
   (void)sync_consumer_.set_counter_overflow(overflow);
+  for (auto& r : rpdos_)
+    (void)r->set_sync_window_length(u32(k1007_synchronous_window_length, 0, 0));
   (void)emcy_.set_cob_id(u32(od::k1014_cob_id_emcy, 0, cob_id(FunctionCode::SyncOrEmcy, node_id_)),
                          ParamWrite::Reload);
   (void)emcy_.set_inhibit_time(static_cast<std::uint16_t>(u32(od::k1015_inhibit_time_emcy, 0, 0)));

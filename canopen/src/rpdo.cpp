@@ -100,6 +100,7 @@ void Rpdo::set_active(bool active, TimePoint now) {
   pending_.reset();
   deadline_.reset();
   last_received_.reset();
+  last_sync_.reset();
   if (!active) {
     for (std::size_t i = 0; i < faults_.size(); ++i)
       set_fault(static_cast<RpdoFault>(i), false, 0, now);
@@ -148,6 +149,17 @@ void Rpdo::on_frame(const Frame& frame, TimePoint now, FrameSink&) {
 
   const std::span<const std::uint8_t> data(frame.data.data(), mapped);
   if (is_synchronous_transmission_type(comm_.transmission_type)) {
+    if (sync_window_us_ != 0 && last_sync_ &&
+        now > *last_sync_ + std::chrono::microseconds(sync_window_us_)) {
+      // CiA 301 0x1007: after the window, synchronous RPDOs are discarded
+      // until the next SYNC.
+      ++counters_.outside_window;
+      logger_->debug(
+          "RPDO{}: received {} us after the SYNC, outside the 0x1007 window of {} us; discarded",
+          number_, std::chrono::duration_cast<std::chrono::microseconds>(now - *last_sync_).count(),
+          sync_window_us_);
+      return;
+    }
     std::array<std::uint8_t, kPdoMaxLength> held{};
     std::copy(data.begin(), data.end(), held.begin());
     pending_ = held;
@@ -156,8 +168,14 @@ void Rpdo::on_frame(const Frame& frame, TimePoint now, FrameSink&) {
   apply(data, now);
 }
 
+ParamStatus Rpdo::set_sync_window_length(std::uint32_t us) {
+  sync_window_us_ = us;
+  return ParamStatus::Ok;
+}
+
 void Rpdo::on_sync(const SyncEvent& sync) {
   now_ = std::max(now_, sync.time);
+  last_sync_ = sync.time;
   if (!operating() || !pending_)
     return;
   const auto held = *pending_;

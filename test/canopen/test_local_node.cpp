@@ -466,13 +466,15 @@ TEST_CASE("LocalNode on a sim: bus: SDO, heartbeat, NMT start with TPDO, reset c
   CHECK(rig.node->nmt_state() == NmtState::PreOperational);
 }
 
-TEST_CASE("LocalNode: life guarding answers the RTR with the toggle bit; the life-guarding event "
-          "sends EMCY 0x8130 and leaves operational",
-          "[node][guarding]") {
+TEST_CASE(
+    "LocalNode: life guarding answers the RTR with the toggle bit; the life-guarding event "
+    "sends EMCY 0x8130 and leaves operational",
+    "[node][guarding]") {
   ObjectDictionary od;
   fill(od);
   od.add_var(0x100C, {.name = "Guard time", .type = DataType::Unsigned16, .default_value = 100u});
-  od.add_var(0x100D, {.name = "Life time factor", .type = DataType::Unsigned8, .default_value = 3u});
+  od.add_var(0x100D,
+             {.name = "Life time factor", .type = DataType::Unsigned8, .default_value = 3u});
   LocalNode node(od, kNode, test_support::null_logger());
   FrameQueue out;
   node.start(t0, out);
@@ -536,4 +538,22 @@ TEST_CASE("LocalNode: 0x1012 makes the node a TIME consumer / producer while TIM
   CHECK(out.frames[0] == Frame::make(0x100, {0x01, 0, 0, 0, 0x01, 0x00}));
   node.on_frame(make_nmt_command_frame(NmtCommand::Stop, kNode), at(4ms), out);
   CHECK_FALSE(node.send_time(TimeOfDay{1, 1}));  // stopped: TIME does not run
+}
+
+TEST_CASE("LocalNode: 0x1007 reaches every RPDO, from the OD and from an SDO write",
+          "[node][pdo][sync]") {
+  ObjectDictionary od;
+  fill(od);
+  od.add_var(
+      0x1007,
+      {.name = "Synchronous window length", .type = DataType::Unsigned32, .default_value = 800u});
+  LocalNode node(od, kNode, test_support::null_logger());
+  FrameQueue out;
+  node.start(t0, out);
+  REQUIRE(node.rpdo_count() >= 1);
+  for (std::size_t n = 1; n <= node.rpdo_count(); ++n)
+    CHECK(node.rpdo(n).sync_window_length() == 800);
+  REQUIRE(sdo_write(od, 0x1007, 0, std::uint32_t{250}) == SdoAbort::None);
+  for (std::size_t n = 1; n <= node.rpdo_count(); ++n)
+    CHECK(node.rpdo(n).sync_window_length() == 250);
 }

@@ -522,6 +522,35 @@ TEST_CASE("CiA 301 §7.2.2: a synchronous RPDO takes effect at the next SYNC", "
   CHECK(received == 1);
 }
 
+TEST_CASE("CiA 301 0x1007: a synchronous RPDO after the window is discarded until the next SYNC",
+          "[pdo][sync]") {
+  Dictionary d;
+  Rpdo rpdo(d.od, 1, test_support::null_logger());
+  d.map(0x1400, 0x1600, 0x205, {pdo_mapping(0x2001, 0, 32)}, 1);
+  rpdo.set_active(true, t0);
+  REQUIRE(rpdo.set_sync_window_length(500) == ParamStatus::Ok);  // 500 µs
+  FrameQueue q;
+  rpdo.on_frame(data_frame(0x205, {1, 0, 0, 0}), at(100us), q);  // before any SYNC: taken
+  rpdo.on_sync(sync_at(at(1ms)));
+  CHECK(d.od.get<std::uint32_t>(0x2001, 0) == 1);
+  rpdo.on_frame(data_frame(0x205, {2, 0, 0, 0}), at(1500us), q);  // the window's last instant
+  rpdo.on_frame(data_frame(0x205, {3, 0, 0, 0}), at(1501us), q);  // after it: discarded
+  CHECK(rpdo.counters().outside_window == 1);
+  rpdo.on_sync(sync_at(at(2ms)));
+  CHECK(d.od.get<std::uint32_t>(0x2001, 0) == 2);                 // what came inside the window
+  rpdo.on_frame(data_frame(0x205, {4, 0, 0, 0}), at(2200us), q);  // the next SYNC opened a window
+  rpdo.on_sync(sync_at(at(3ms)));
+  CHECK(d.od.get<std::uint32_t>(0x2001, 0) == 4);
+  CHECK(rpdo.counters().outside_window == 1);
+
+  // 0 switches the window off.
+  REQUIRE(rpdo.set_sync_window_length(0) == ParamStatus::Ok);
+  rpdo.on_frame(data_frame(0x205, {5, 0, 0, 0}), at(3900us), q);
+  rpdo.on_sync(sync_at(at(4ms)));
+  CHECK(d.od.get<std::uint32_t>(0x2001, 0) == 5);
+  CHECK(q.frames.empty());
+}
+
 TEST_CASE("CiA 301 §7.2.2: RPDO length errors: too short is not processed, too long is", "[pdo]") {
   Dictionary d;
   Rpdo rpdo(d.od, 1, test_support::null_logger());

@@ -47,6 +47,7 @@
 // | 0x8240               | received bytes    | 0              | 0            |
 //
 // Optional objects, wired when the OD has them:
+//   0x1007 synchronous window length: every RPDO's window (rpdo.hpp);
 //   0x100C guard time, 0x100D life time factor: life guarding (life_guarding.hpp);
 //     the guarding RTR is answered while 0x1017 is 0 (CiA 301 §7.2.8.3.2), and
 //     the life-guarding event raises EMCY 0x8130 (bytes 3..7 all 0) and runs

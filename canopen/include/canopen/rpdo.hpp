@@ -24,6 +24,10 @@
 //  - Types 254/255: the data is written at once. Types 0..240: the data of the
 //    last RPDO received is written at the next SYNC (on_sync); an RPDO received
 //    after a SYNC waits for the following one.
+//  - Synchronous window length (CiA 301 object 0x1007, µs; 0 = no window):
+//    a synchronous RPDO received more than the window after the last SYNC is
+//    discarded (counted as outside_window) until the next SYNC opens a new
+//    window; before the first SYNC every RPDO is taken.
 //  - Writes go through ObjectDictionary::write(entry, bytes, Via::Pdo) in
 //    mapping order, so the entries' write hooks run (a controlword acts at
 //    once). A write a hook refuses is logged and counted; the others proceed.
@@ -102,6 +106,9 @@ class Rpdo final : public Service {
   /// A SYNC was received (or produced by this device): synchronous RPDOs write
   /// the data they hold.
   void on_sync(const SyncEvent& sync);
+  /// 0x1007 synchronous window length, µs (0: none). Every UNSIGNED32 is valid.
+  ParamStatus set_sync_window_length(std::uint32_t us);
+  std::uint32_t sync_window_length() const noexcept { return sync_window_us_; }
 
   void on_frame(const Frame& frame, TimePoint now, FrameSink& out) override;
   void on_time(TimePoint now, FrameSink& out) override;
@@ -124,6 +131,7 @@ class Rpdo final : public Service {
     std::uint64_t length_errors = 0;
     std::uint64_t write_aborts = 0;  ///< entry writes a hook refused
     std::uint64_t timeouts = 0;
+    std::uint64_t outside_window = 0;  ///< synchronous RPDOs discarded after the 0x1007 window
   };
   const Counters& counters() const noexcept { return counters_; }
 
@@ -144,6 +152,8 @@ class Rpdo final : public Service {
   std::optional<std::array<std::uint8_t, kPdoMaxLength>> pending_;  // waits for SYNC
   std::optional<TimePoint> deadline_;                               // deadline monitoring
   std::optional<TimePoint> last_received_;
+  std::optional<TimePoint> last_sync_;  // opens the 0x1007 window
+  std::uint32_t sync_window_us_ = 0;
   TimePoint now_{};  // the latest time given: parameter changes between calls take effect from it
   std::array<bool, 3> faults_{};
   Counters counters_;
