@@ -222,7 +222,7 @@ TEST_CASE(
 }
 
 TEST_CASE(
-    "CiA 301 §7.2.8.3.2.1: a wrong toggle bit is a missed answer; a boot-up restarts the "
+    "CiA 301 §7.2.8.3.2.1: a wrong toggle bit is a missed answer, a boot-up restarts the "
     "toggle",
     "[guarding]") {
   NodeGuarding master(test_support::null_logger());

@@ -467,7 +467,7 @@ TEST_CASE("LocalNode on a sim: bus: SDO, heartbeat, NMT start with TPDO, reset c
 }
 
 TEST_CASE(
-    "LocalNode: life guarding answers the RTR with the toggle bit; the life-guarding event "
+    "LocalNode: life guarding answers the RTR with the toggle bit, the life-guarding event "
     "sends EMCY 0x8130 and leaves operational",
     "[node][guarding]") {
   ObjectDictionary od;

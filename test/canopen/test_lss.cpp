@@ -146,7 +146,7 @@ TEST_CASE("CiA 305: LSS frames are 8 bytes on 0x7E5 / 0x7E4, values little-endia
 // --- switch state -------------------------------------------------------------
 
 TEST_CASE(
-    "CiA 305 switch state global: configuration, then waiting; inquiries only in configuration",
+    "CiA 305 switch state global: configuration, then waiting, inquiries only in configuration",
     "[lss]") {
   LssSlave slave(kDrive, 5, test_support::null_logger());
   FrameQueue out;
@@ -206,7 +206,7 @@ TEST_CASE("CiA 305 switch state selective: only the slave with all four parts an
 
 // --- configuration services ------------------------------------------------------
 
-TEST_CASE("CiA 305 configure node-ID: pending until reset communication; 0 and 128 refused",
+TEST_CASE("CiA 305 configure node-ID: pending until reset communication, 0 and 128 refused",
           "[lss]") {
   Rig rig({{kDrive, 5}});
   std::vector<std::uint8_t> told;

@@ -17,8 +17,9 @@
 //
 // Node-ID (CiA 305): a configured node-ID is *pending*; it becomes the active
 // one at the next NMT reset communication (the application calls
-// reset_communication() when it does one, and NmtSlave::set_pending_node_id
-// takes the same value through on_node_id_configured). A slave that had no
+// reset_communication() when it does one, and passes the value it gets from
+// on_node_id_configured on to NmtSlave::set_pending_node_id, which takes
+// 1..127; 0xFF, "no node-ID", it does not take yet). A slave that had no
 // node-ID (active 0xFF) and got one resets communication by itself when it
 // leaves the configuration state by switch state global (on_reset_request):
 // that is how an unconfigured device joins the network.
