@@ -39,6 +39,12 @@ target_sources(canopen_core PRIVATE
   src/heartbeat_consumer.cpp
   src/sync.cpp
   src/emcy.cpp
+  src/lss.cpp
+  src/lss_slave.cpp
+  src/lss_master.cpp
+  src/life_guarding.cpp
+  src/node_guarding.cpp
+  src/time_stamp.cpp
 
   # CiA 301: PDO and the local node
   src/pdo_common.cpp
