@@ -6,6 +6,7 @@
 // duration.
 
 #include <poll.h>
+#include <sys/ioctl.h>
 #include <stdlib.h>
 
 #include <catch2/catch.hpp>
@@ -188,9 +189,19 @@ TEST_CASE("ipc: receive_many and hold/flush through Bus, in order, in batches", 
   CHECK(a->counters().tx_frames == IpcBus::kSendBatch);  // held: only the full queue went
   a->flush();
   CHECK(a->counters().tx_frames == kCount);
+  // Wait (bounded) until the hub has put all of them in b's socket, so that the
+  // batch count below does not race the hub's forwarding: on a SOCK_SEQPACKET
+  // socket FIONREAD is the whole queue's size (16 bytes per classic frame).
+  const auto queued_bytes = [&] {
+    int n = 0;
+    return ::ioctl(b->fd(), FIONREAD, &n) == 0 ? n : -1;
+  };
+  for (int waited_ms = 0; queued_bytes() < static_cast<int>(kCount * 16) && waited_ms < 5000; waited_ms += 5)
+    ::poll(nullptr, 0, 5);
+  REQUIRE(queued_bytes() == static_cast<int>(kCount * 16));
   const Batches got = receive_many_numbers(*b, kCount);
   CHECK(got.numbers == zero_to(kCount));
-  CHECK(got.calls_with_frames < static_cast<int>(kCount));  // frames came several per call
+  CHECK(got.calls_with_frames == static_cast<int>((kCount + 15) / 16));  // 16 per call: one recvmmsg each
   CHECK(a->link_state() == LinkState::Up);
   CHECK_FALSE(a->error());
 }
