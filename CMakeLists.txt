@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 
 project(ds402
-  VERSION 0.1.0
+  VERSION 0.2.0
   DESCRIPTION "CANopen CiA 402 servo-drive emulator and homing master"
   LANGUAGES C CXX)
 

@@ -12,3 +12,14 @@ target_sources(config PRIVATE
 )
 
 target_link_libraries(config PUBLIC tomlplusplus::tomlplusplus PRIVATE fmt::fmt)
+
+# config/version.hpp: ds402::kVersion, generated from project(VERSION); public
+# through this library, which every program links.
+configure_file(version/version.hpp.in
+  ${CMAKE_CURRENT_BINARY_DIR}/generated/config/version.hpp @ONLY)
+target_include_directories(config PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
+if(DS402_INSTALL)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/generated/config/version.hpp
+    DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/config)
+endif()
