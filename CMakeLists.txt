@@ -50,6 +50,9 @@ if(DS402_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()
 
+# After every target exists: see cmake/Ds402Targets.cmake.
+ds402_fmt_instantiations()
+
 if(DS402_INSTALL)
   include(CMakePackageConfigHelpers)
   install(EXPORT ds402Targets

@@ -94,3 +94,10 @@ add_test(NAME "e2e: ds402-master trajectory against ds402-drive-emulator over ip
 set_tests_properties("e2e: ds402-master trajectory against ds402-drive-emulator over ipc:" PROPERTIES
   LABELS e2e
   TIMEOUT 400)
+
+# The end-to-end tests run real processes on the wall clock: CTest runs them one
+# at a time (RUN_SERIAL), while the virtual-time tests share the cores
+# (CMakePresets.json: "jobs"). Set here for every test of this folder, so a new
+# one cannot forget it.
+get_property(ds402_e2e_tests DIRECTORY PROPERTY TESTS)
+set_tests_properties(${ds402_e2e_tests} PROPERTIES RUN_SERIAL TRUE)
