@@ -24,12 +24,13 @@ constexpr std::uint16_t kHalt = 0x010F;  // bit 8
 constexpr std::int8_t kProfilePosition = 1;
 constexpr std::uint32_t kRpdo1Base = 0x200;  // the drive's RPDO1 COB-ID: 0x200 + node-ID
 
+}  // namespace
+
 bool enabled(const DriveImage& d) {
   const auto s = cia402::decode_state(d.statusword);
   return s && *s == DriveState::OperationEnabled;
 }
 
-}  // namespace
 
 SynchronizedProfile synchronized_profile(const std::vector<double>& distances,
                                          const std::vector<double>& max_velocity,
@@ -287,53 +288,22 @@ void Master::MoveRun::arrived(std::size_t i) {
 }
 
 bool Master::MoveRun::judge(std::size_t i, WatchEnd end, std::string_view waiting_for,
-                              bool require_enabled) {
+                            bool require_enabled) {
   if (ended_)
     return false;
   const std::uint8_t node = axes_[i].request.node;
-  const std::string who = m_.axis_label(node);
-  switch (end) {
-    case WatchEnd::BootUp:
-      fail(Failure{FailureKind::NodeReset, node,
-                   fmt::format("{}: boot-up during the move (waiting for {}): the drive was reset, "
-                               "its position is no longer referenced",
-                               who, waiting_for),
-                   "check the drive's power supply, then home again"});
-      return false;
-    case WatchEnd::Lost:
-      fail(Failure{FailureKind::NodeLost, node,
-                   fmt::format("{}: lost during the move (waiting for {})", who, waiting_for),
-                   "check the drive's power and CAN cabling"});
-      return false;
-    case WatchEnd::Timeout:
-      fail(Failure{FailureKind::StateTimeout, node,
-                   fmt::format("{}: waited for {} until the move's time-out ({}); statusword "
-                               "0x{:04X}, 0x6064 = {} counts",
-                               who, waiting_for, seconds_text(timeout_),
-                               m_.image_->drive(node)->statusword,
-                               m_.image_->drive(node)->position_actual),
-                   "check the drive's profile parameters and its following error window (0x6065)"});
-      return false;
-    case WatchEnd::Satisfied:
-      break;
-  }
-  const DriveImage* d = m_.image_->drive(node);
-  if (require_enabled && !enabled(*d)) {
-    const auto s = cia402::decode_state(d->statusword);
-    fail(Failure{FailureKind::DriveFault, node,
-                 fmt::format("{}: left Operation enabled during the move (now {}, statusword "
-                             "0x{:04X}) while waiting for {}",
-                             who, s ? cia402::to_string(*s) : "no valid state", d->statusword,
-                             waiting_for),
-                 "read the drive's error code (`ds402-master status`), remove the cause and "
-                 "home again"});
+  if (auto failure = move_watch_failure(
+          end, node, m_.axis_label(node), waiting_for, timeout_, *m_.image_->drive(node),
+          require_enabled,
+          "check the drive's profile parameters and its following error window (0x6065)")) {
+    fail(std::move(*failure));
     return false;
   }
   return true;
 }
 
 canopen::Duration Master::MoveRun::remaining() const {
-  return std::max(canopen::Duration{0}, timeout_ - (m_.executor_.now() - started_));
+  return time_left(timeout_, started_, m_.executor_.now());
 }
 
 // The axes still moving are halted (bit 8) so that none runs on alone.

@@ -34,11 +34,6 @@ constexpr std::uint32_t kRpdo2Base = 0x300;
 // 0x1005 with bit 30 "this device generates SYNC" and the default COB-ID 0x080.
 constexpr std::uint32_t kSyncProducerCobId = 0x4000'0080;
 
-bool enabled(const DriveImage& d) {
-  const auto s = cia402::decode_state(d.statusword);
-  return s && *s == DriveState::OperationEnabled;
-}
-
 }  // namespace
 
 void Master::move_cyclic(const CyclicMoveRequest& request, Done<MoveReport> done) {
@@ -311,51 +306,21 @@ void Master::CyclicMoveRun::restore(std::size_t i) {
 }
 
 bool Master::CyclicMoveRun::judge(std::size_t i, WatchEnd end, std::string_view waiting_for,
-                              bool require_enabled) {
+                                  bool require_enabled) {
   if (ended_)
     return false;
   const std::uint8_t node = axes_[i].request.node;
-  const std::string who = m_.axis_label(node);
-  switch (end) {
-    case WatchEnd::BootUp:
-      fail(Failure{FailureKind::NodeReset, node,
-                   fmt::format("{}: boot-up during the move (waiting for {})", who, waiting_for),
-                   "check the drive's power supply, then home again"});
-      return false;
-    case WatchEnd::Lost:
-      fail(Failure{FailureKind::NodeLost, node,
-                   fmt::format("{}: lost during the move (waiting for {})", who, waiting_for),
-                   "check the drive's power and CAN cabling"});
-      return false;
-    case WatchEnd::Timeout:
-      fail(Failure{FailureKind::StateTimeout, node,
-                   fmt::format("{}: waited for {} until the move's time-out ({}); statusword "
-                               "0x{:04X}, 0x6064 = {} counts",
-                               who, waiting_for, seconds_text(timeout_),
-                               m_.image_->drive(node)->statusword,
-                               m_.image_->drive(node)->position_actual),
-                   "check the drive's following error window (0x6065) and the SYNC cycle"});
-      return false;
-    case WatchEnd::Satisfied:
-      break;
-  }
-  const DriveImage* d = m_.image_->drive(node);
-  if (require_enabled && !enabled(*d)) {
-    const auto s = cia402::decode_state(d->statusword);
-    fail(Failure{FailureKind::DriveFault, node,
-                 fmt::format("{}: left Operation enabled during the move (now {}, statusword "
-                             "0x{:04X}) while waiting for {}",
-                             who, s ? cia402::to_string(*s) : "no valid state", d->statusword,
-                             waiting_for),
-                 "read the drive's error code (`ds402-master status`), remove the cause and "
-                 "home again"});
+  if (auto failure = move_watch_failure(
+          end, node, m_.axis_label(node), waiting_for, timeout_, *m_.image_->drive(node),
+          require_enabled, "check the drive's following error window (0x6065) and the SYNC cycle")) {
+    fail(std::move(*failure));
     return false;
   }
   return true;
 }
 
 canopen::Duration Master::CyclicMoveRun::remaining() const {
-  return std::max(canopen::Duration{0}, timeout_ - (m_.executor_.now() - started_));
+  return time_left(timeout_, started_, m_.executor_.now());
 }
 
 void Master::CyclicMoveRun::stop_sync() {

@@ -6,6 +6,13 @@
 
 #include <algorithm>
 #include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include <fmt/format.h>
+
+#include "cia402/drive_state.hpp"
 
 #include "canopen/sync.hpp"
 #include "master_runs.hpp"
@@ -32,6 +39,59 @@ inline canopen::Duration spread(const std::vector<AxisMoveReport>& axes,
     last = last ? std::max(*last, *t) : *t;
   }
   return first && last ? *last - *first : canopen::Duration{0};
+}
+
+/// Whether the drive is in Operation enabled, as its last statusword says.
+bool enabled(const DriveImage& d);
+
+/// The judgement both moves make when a watch on axis `node` ends: nothing if
+/// it ended satisfied (and, with `require_enabled`, the drive is in Operation
+/// enabled); else the failure that ends the move. `timeout_hint` is what to
+/// check when the move's time-out ran out (it differs by mode). `End` is
+/// Master::WatchEnd, private to the Master; its runs pass it on.
+template <class End>
+std::optional<Failure> move_watch_failure(End end, std::uint8_t node, const std::string& who,
+                                          std::string_view waiting_for, canopen::Duration timeout,
+                                          const DriveImage& d, bool require_enabled,
+                                          std::string_view timeout_hint) {
+  switch (end) {
+    case End::BootUp:
+      return Failure{FailureKind::NodeReset, node,
+                     fmt::format("{}: boot-up during the move (waiting for {}): the drive was "
+                                 "reset, its position is no longer referenced",
+                                 who, waiting_for),
+                     "check the drive's power supply, then home again"};
+    case End::Lost:
+      return Failure{FailureKind::NodeLost, node,
+                     fmt::format("{}: lost during the move (waiting for {})", who, waiting_for),
+                     "check the drive's power and CAN cabling"};
+    case End::Timeout:
+      return Failure{FailureKind::StateTimeout, node,
+                     fmt::format("{}: waited for {} until the move's time-out ({}); statusword "
+                                 "0x{:04X}, 0x6064 = {} counts",
+                                 who, waiting_for, seconds_text(timeout), d.statusword,
+                                 d.position_actual),
+                     std::string(timeout_hint)};
+    case End::Satisfied:
+      break;
+  }
+  if (require_enabled && !enabled(d)) {
+    const auto s = cia402::decode_state(d.statusword);
+    return Failure{FailureKind::DriveFault, node,
+                   fmt::format("{}: left Operation enabled during the move (now {}, statusword "
+                               "0x{:04X}) while waiting for {}",
+                               who, s ? cia402::to_string(*s) : "no valid state", d.statusword,
+                               waiting_for),
+                   "read the drive's error code (`ds402-master status`), remove the cause and "
+                   "home again"};
+  }
+  return std::nullopt;
+}
+
+/// What is left of a move's time-out at `now` (never negative).
+inline canopen::Duration time_left(canopen::Duration timeout, canopen::TimePoint started,
+                                   canopen::TimePoint now) {
+  return std::max(canopen::Duration{0}, timeout - (now - started));
 }
 
 class Master::MoveRun : public std::enable_shared_from_this<MoveRun> {
