@@ -9,7 +9,7 @@ packages="
   catch2 libeigen3-dev libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev
   libtomlplusplus-dev libbenchmark-dev
   can-utils tshark jq clang libclang-rt-14-dev
-  gnuplot-nox
+  gnuplot-nox parallel
   python3-can python3-pip python3-setuptools python3-wheel
 "
 

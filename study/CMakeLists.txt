@@ -5,7 +5,9 @@ ds402_library(NAME study)
 target_sources(study PRIVATE
   src/accuracy_study.cpp
   src/hazard_sweep.cpp
+  src/shard.cpp
   src/study_report.cpp
+  src/study_rows.cpp
 )
 
 target_link_libraries(study

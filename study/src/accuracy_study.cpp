@@ -8,6 +8,7 @@
 #include <mutex>
 #include <random>
 #include <stdexcept>
+#include <thread>
 
 #include "cia402/objects.hpp"
 #include "emulator/axis.hpp"
@@ -55,6 +56,8 @@ std::vector<std::vector<std::uint8_t>> groups_of(const emulator::RobotSetup& rob
 }
 
 }  // namespace
+
+unsigned default_threads() { return std::max(1U, std::thread::hardware_concurrency()); }
 
 std::string_view to_string(Strategy strategy) {
   switch (strategy) {
@@ -346,6 +349,17 @@ Summary summarize(const std::vector<CycleResult>& cycles, const emulator::RobotS
   return s;
 }
 
+void summarize_all(StudyResult& result, const emulator::RobotSetup& robot) {
+  result.summaries.clear();
+  for (const emulator::SwitchType type : result.options.switch_types) {
+    for (const Strategy strategy : result.options.strategies)
+      result.summaries.push_back(summarize(result.cycles, strategy_setup(robot, type, strategy), type, strategy));
+  }
+  result.simulated_s = 0.0;
+  for (const CycleResult& c : result.cycles)
+    result.simulated_s += c.simulated_s;
+}
+
 StudyResult run_study(const emulator::RobotSetup& robot, const kinematics::Robot& arm, StudyOptions options,
                       const std::function<void(const Summary&)>& progress) {
   StudyResult result;
@@ -356,6 +370,11 @@ StudyResult run_study(const emulator::RobotSetup& robot, const kinematics::Robot
     throw std::invalid_argument(fmt::format(
         "start distance {}..{} deg: give 0 < min <= max (degrees before the switch edge)", options.start_min_deg,
         options.start_max_deg));
+  }
+  const IndexRange range = options.cycle_range();
+  if (range.begin < 0 || range.end < range.begin || range.end > options.cycles) {
+    throw std::invalid_argument(fmt::format("cycle range {}..{}: give 0 <= begin <= end <= cycles ({})", range.begin,
+                                            range.end, options.cycles));
   }
 
   struct Block {
@@ -368,7 +387,7 @@ StudyResult run_study(const emulator::RobotSetup& robot, const kinematics::Robot
     for (const Strategy strategy : options.strategies)
       blocks.push_back(Block{type, strategy, strategy_setup(robot, type, strategy)});
   }
-  const auto cycles = static_cast<std::size_t>(options.cycles);
+  const auto cycles = static_cast<std::size_t>(range.size());
   result.cycles.resize(blocks.size() * cycles);
 
   // Work items are single cycles, taken in order by every thread: the blocks
@@ -385,15 +404,19 @@ StudyResult run_study(const emulator::RobotSetup& robot, const kinematics::Robot
     try {
       for (std::size_t item = next++; item < result.cycles.size(); item = next++) {
         const std::size_t b = item / cycles;
-        const int cycle = static_cast<int>(item % cycles);
+        const int cycle = range.begin + static_cast<int>(item % cycles);
         CycleResult c = run_cycle(blocks[b].setup, arm, blocks[b].strategy,
                                   cycle_seed(options.seed, blocks[b].type, cycle), options);
         c.switch_type = blocks[b].type;
         c.cycle = cycle;
         result.cycles[item] = std::move(c);
         if (--left[b] == 0 && progress) {
+          // Only this block's rows: the others may still be filling in.
+          const auto first = result.cycles.begin() + static_cast<std::ptrdiff_t>(b * cycles);
+          const std::vector<CycleResult> rows(first, first + static_cast<std::ptrdiff_t>(cycles));
+          const Summary s = summarize(rows, blocks[b].setup, blocks[b].type, blocks[b].strategy);
           const std::lock_guard lock(report_mutex);
-          progress(summarize(result.cycles, blocks[b].setup, blocks[b].type, blocks[b].strategy));
+          progress(s);
         }
       }
     } catch (...) {
@@ -403,13 +426,11 @@ StudyResult run_study(const emulator::RobotSetup& robot, const kinematics::Robot
       next = result.cycles.size();
     }
   };
-  detail::run_on_threads(options.threads, worker, error);
-  result.cpu_s = detail::cpu_seconds() - cpu0;
-  result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  for (const CycleResult& c : result.cycles)
-    result.simulated_s += c.simulated_s;
-  for (const Block& b : blocks)
-    result.summaries.push_back(summarize(result.cycles, b.setup, b.type, b.strategy));
+  result.timing.threads = detail::run_on_threads(options.threads, result.cycles.size(), worker, error);
+  result.timing.cpu_s = detail::cpu_seconds() - cpu0;
+  result.timing.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  summarize_all(result, robot);
+  result.timing.simulated_s = result.simulated_s;
   return result;
 }
 

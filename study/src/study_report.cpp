@@ -2,12 +2,16 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <utility>
 #include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "config/version.hpp"
 #include "kinematics/forward.hpp"
 #include "kinematics/trajectory.hpp"
 
@@ -195,11 +199,6 @@ std::string summary_text(const StudyResult& result, const PaperTableCheck& paper
       "read as degrees the same rows miss by up to {:.4f} in. The paper's conclusion is internally loose:\n"
       "its Table VI maximum is 0.0710 in = 1.80 mm, so 'under 0.025 mm' would be a 98.6 % improvement, not 72 %.\n",
       paper.max_difference_in, paper.max_difference_if_degrees_in);
-  const double rate = result.wall_s > 0.0 ? result.simulated_s / result.wall_s : 0.0;
-  const double cpu_rate = result.cpu_s > 0.0 ? result.simulated_s / result.cpu_s : 0.0;
-  out += fmt::format(
-      "\nSpeed: {:.0f} simulated s in {:.1f} s wall ({} threads): {:.0f} simulated s per wall s, {:.0f} per CPU s\n",
-      result.simulated_s, result.wall_s, result.options.threads, rate, cpu_rate);
   return out;
 }
 
@@ -226,51 +225,20 @@ std::string hazard_text(const HazardResult& hazard) {
   }
   out += fmt::format("{} homings took the neighbouring index pulse; the master warned for {} of them.\n", slips,
                      slips_warned);
-  const double rate = hazard.wall_s > 0.0 ? hazard.simulated_s / hazard.wall_s : 0.0;
-  out += fmt::format("Speed: {:.0f} simulated s in {:.1f} s wall: {:.0f} simulated s per wall s\n", hazard.simulated_s,
-                     hazard.wall_s, rate);
   return out;
-}
-
-void write_cycles_csv(const std::filesystem::path& file, const StudyResult& result) {
-  std::ofstream out = open_for_writing(file);
-  out << "switch_type,strategy,cycle,seed,complete,simulated_s";
-  for (int i = 1; i <= kAxes; ++i)
-    out << fmt::format(
-        ",j{0}_error_counts,j{0}_error_encoder_counts,j{0}_error_rad,j{0}_index_distance,j{0}_index_warning,"
-        "j{0}_direction",
-        i);
-  for (const auto& point : kinematics::paper_trajectory())
-    out << fmt::format(",{0}_dx_mm,{0}_dy_mm,{0}_dz_mm,{0}_error_mm", point.name);
-  out << '\n';
-  for (const CycleResult& c : result.cycles) {
-    out << fmt::format("{},{},{},{},{},{:.6f}", emulator::to_string(c.switch_type), to_string(c.strategy), c.cycle,
-                       c.seed, c.complete ? 1 : 0, c.simulated_s);
-    for (const AxisOutcome& a : c.axes) {
-      out << fmt::format(",{:.4f},{},{:.9e},{},{},{}", a.error_counts, a.error_encoder_counts, a.error_rad,
-                         a.index_distance ? fmt::format("{}", *a.index_distance) : std::string{},
-                         a.index_warning ? 1 : 0, a.final_direction);
-    }
-    for (std::size_t k = 0; k < static_cast<std::size_t>(kPoints); ++k) {
-      out << fmt::format(",{:.6e},{:.6e},{:.6e},{:.6e}", c.tool_error_mm[k][0], c.tool_error_mm[k][1],
-                         c.tool_error_mm[k][2], c.tool_error_norm_mm[k]);
-    }
-    out << '\n';
-  }
 }
 
 void write_summary_json(const std::filesystem::path& file, const StudyResult& result, const PaperTableCheck& paper,
                         const HazardResult* hazard) {
   nlohmann::json j;
+  j["version"] = std::string(ds402::kVersion);
   j["cycles_per_block"] = result.options.cycles;
   j["seed"] = result.options.seed;
   j["min_wake_interval_ms"] = std::chrono::duration<double, std::milli>(result.options.min_wake_interval).count();
   j["touch_probe_available"] = result.touch_probe_available;
+  // Virtual time of every cycle (a sum over the rows). How long the run took
+  // on this machine is timing.json's: it differs from run to run.
   j["simulated_s"] = result.simulated_s;
-  j["wall_s"] = result.wall_s;
-  j["cpu_s"] = result.cpu_s;
-  j["simulated_s_per_wall_s"] = result.wall_s > 0 ? result.simulated_s / result.wall_s : 0.0;
-  j["simulated_s_per_cpu_s"] = result.cpu_s > 0 ? result.simulated_s / result.cpu_s : 0.0;
   nlohmann::json blocks = nlohmann::json::array();
   for (const Summary& s : result.summaries) {
     nlohmann::json b;
@@ -316,6 +284,7 @@ void write_summary_json(const std::filesystem::path& file, const StudyResult& re
     h["node"] = hazard->options.node;
     h["switch_type"] = emulator::to_string(hazard->options.switch_type);
     h["index_period_counts"] = hazard->index_period_counts;
+    h["simulated_s"] = hazard->simulated_s;
     nlohmann::json pts = nlohmann::json::array();
     for (const HazardPoint& p : hazard->points) {
       pts.push_back({{"edge_to_index_counts", p.edge_to_index_counts},
@@ -341,6 +310,81 @@ void write_hazard_csv(const std::filesystem::path& file, const HazardResult& haz
   }
 }
 
+namespace {
+
+// One colour per switch type (the per-point plots: mean and p99 of a type
+// share it) and per strategy (the comparison and spread figures), from the
+// ColorBrewer Set1 and Dark2 palettes: distinct, and readable by most
+// colour-blind readers.
+std::string_view colour_of(emulator::SwitchType type) {
+  switch (type) {
+    case emulator::SwitchType::MicroSwitch:
+      return "#e41a1c";
+    case emulator::SwitchType::InductiveProximity:
+      return "#377eb8";
+    case emulator::SwitchType::Optical:
+      return "#4daf4a";
+  }
+  return "#000000";
+}
+
+std::string_view colour_of(Strategy strategy) {
+  switch (strategy) {
+    case Strategy::SwitchOnly:
+      return "#d95f02";
+    case Strategy::SwitchIndex:
+      return "#1b9e77";
+    case Strategy::AndWired:
+      return "#7570b3";
+    case Strategy::TouchProbe:
+      return "#e7298a";
+  }
+  return "#000000";
+}
+
+/// Nearest-rank quantile of sorted values (as spread_of's p99).
+double quantile(const std::vector<double>& sorted, double q) {
+  const auto rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(sorted.size())));
+  return sorted[std::clamp<std::size_t>(rank, 1, sorted.size()) - 1];
+}
+
+/// The largest tool error over HOME..P10 of each complete cycle of a block, sorted.
+std::vector<double> worst_per_cycle(const StudyResult& result, emulator::SwitchType type, Strategy strategy) {
+  std::vector<double> values;
+  for (const CycleResult& c : result.cycles) {
+    if (c.switch_type != type || c.strategy != strategy || !c.complete)
+      continue;
+    values.push_back(*std::max_element(c.tool_error_norm_mm.begin(), c.tool_error_norm_mm.end()));
+  }
+  std::sort(values.begin(), values.end());
+  return values;
+}
+
+/// The log axis of the comparison and spread figures: half the lowest value
+/// (the lowest points clear the frame) up to the decade above `headroom`
+/// times the highest (room for the labels above the points).
+std::pair<double, double> log_axis(double lo, double hi, double headroom) {
+  return {0.5 * lo, std::pow(10.0, std::ceil(std::log10(headroom * hi)))};
+}
+
+/// The x position of a block in the grouped figures: one group per switch
+/// type, one slot per strategy, a gap between groups.
+double slot_x(std::size_t type_index, std::size_t strategy_index, std::size_t strategies) {
+  return static_cast<double>(type_index * (strategies + 1) + strategy_index);
+}
+
+std::string group_xtics(const StudyResult& result) {
+  std::string tics;
+  const std::size_t n = result.options.strategies.size();
+  for (std::size_t t = 0; t < result.options.switch_types.size(); ++t) {
+    tics += fmt::format("{}'{}' {}", t == 0 ? "" : ", ", emulator::to_string(result.options.switch_types[t]),
+                        slot_x(t, 0, n) + 0.5 * static_cast<double>(n - 1));
+  }
+  return tics;
+}
+
+}  // namespace
+
 std::string write_plots(const std::filesystem::path& dir, const StudyResult& result, const HazardResult* hazard) {
   // per_point.dat: one block per strategy (blank-line separated pairs for gnuplot's index),
   // columns: point number, then mean and p99 per switch type.
@@ -359,15 +403,97 @@ std::string write_plots(const std::filesystem::path& dir, const StudyResult& res
       dat << "\n\n";
     }
   }
+  // tool_error.dat (the comparison at a glance) and spread.dat (per cycle):
+  // one gnuplot index per strategy, one row per switch type at its slot.
+  //   tool_error.dat: x, mean, p99 of |tool error| over every point of every cycle (the summary's)
+  //   spread.dat:     x, q1, min, max, q3, median of each cycle's largest |tool error| over HOME..P10
+  const std::size_t strategies = result.options.strategies.size();
+  // Log-axis bounds of each figure: [lo, hi] of what it shows.
+  std::pair<double, double> means{std::numeric_limits<double>::infinity(), 0.0};
+  std::pair<double, double> spreads = means;
+  std::string labels;
+  bool any = false;
+  {
+    std::ofstream comparison = open_for_writing(dir / "tool_error.dat");
+    std::ofstream spread = open_for_writing(dir / "spread.dat");
+    comparison << "# x mean_mm p99_mm, per strategy (index) and switch type (row)\n";
+    spread << "# x q1_mm min_mm max_mm q3_mm median_mm of each cycle's largest tool error, per strategy and switch type\n";
+    for (std::size_t si = 0; si < strategies; ++si) {
+      const Strategy strategy = result.options.strategies[si];
+      comparison << "# " << to_string(strategy) << '\n';
+      spread << "# " << to_string(strategy) << '\n';
+      for (std::size_t ti = 0; ti < result.options.switch_types.size(); ++ti) {
+        const emulator::SwitchType type = result.options.switch_types[ti];
+        const Summary* s = find_summary(result, type, strategy);
+        const std::vector<double> worst = worst_per_cycle(result, type, strategy);
+        if (s == nullptr || worst.empty() || !(s->tool_error_mm.mean > 0.0) || !(worst.front() > 0.0))
+          continue;  // nothing a log axis can show
+        any = true;
+        const double x = slot_x(ti, si, strategies);
+        comparison << fmt::format("{} {:.6e} {:.6e}\n", x, s->tool_error_mm.mean, s->tool_error_mm.p99);
+        spread << fmt::format("{} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e}\n", x, quantile(worst, 0.25), worst.front(),
+                              worst.back(), quantile(worst, 0.75), quantile(worst, 0.5));
+        means = {std::min(means.first, s->tool_error_mm.mean), std::max(means.second, s->tool_error_mm.p99)};
+        spreads = {std::min(spreads.first, worst.front()), std::max(spreads.second, worst.back())};
+        const double gain = improvement_over_switch_only(result, type, strategy);
+        const std::string text = strategy == Strategy::SwitchOnly || std::isnan(gain)
+                                     ? fmt::format("{:.3f} mm", s->tool_error_mm.mean)
+                                     : fmt::format("-{:.1f} %", 100.0 * gain);
+        labels += fmt::format("set label '{}' at {}, {:.6e} center rotate by 90 offset 0,2.6 font ',9'\n", text, x,
+                              s->tool_error_mm.p99);
+      }
+      comparison << "\n\n";
+      spread << "\n\n";
+    }
+  }
   std::ofstream gp = open_for_writing(dir / "plots.gp");
   gp << "# Made by ds402-study; run: gnuplot plots.gp (in this folder)\n"
-        "set terminal pngcairo size 900,540 noenhanced\n"
-        "set grid\nset key top left\n"
+        "set terminal pngcairo size 960,600 noenhanced font 'Sans,11'\n"
+        "set grid\n";
+  if (any) {
+    const double x1 = slot_x(result.options.switch_types.size() - 1, strategies - 1, strategies) + 0.7;
+    const auto axes = [&](std::pair<double, double> range, double headroom) {
+      const auto [y0, y1] = log_axis(range.first, range.second, headroom);
+      return fmt::format(
+          "set logscale y\nset format y '%g'\nset yrange [{:g}:{:g}]\nset xrange [-0.7:{}]\nset xtics ({}) scale 0\n"
+          "set grid noxtics ytics mytics\nset key below horizontal maxcols 4 spacing 1.2\nunset xlabel\n",
+          y0, y1, x1, group_xtics(result));
+    };
+    gp << "set output 'tool_error.png'\n"
+       << fmt::format("set title \"Tool error over HOME..P10 by home switch and homing strategy, {} cycles each\\n"
+                      "labels: mean tool error with the switch alone; with the index, how much less it is\"\n",
+                      result.options.cycles)
+       << axes(means, 5.0) << "set ylabel 'tool error |FK(true) - FK(believed)|, mm (log scale)'\n" << labels << "plot ";
+    for (std::size_t si = 0; si < strategies; ++si) {
+      const Strategy strategy = result.options.strategies[si];
+      gp << fmt::format("'tool_error.dat' index {0} using 1:2:(0):($3-$2) with vectors nohead lc rgb '{1}' notitle, "
+                        "'tool_error.dat' index {0} using 1:2 with points pt 7 ps 1.6 lc rgb '{1}' title '{2} mean', "
+                        "'tool_error.dat' index {0} using 1:3 with points pt 9 ps 1.4 lc rgb '{1}' title '{2} p99'{3}",
+                        si, colour_of(strategy), to_string(strategy), si + 1 < strategies ? ", " : "\n");
+    }
+    gp << "unset label\n"
+          "set output 'spread.png'\n"
+       << fmt::format("set title \"Spread over the cycles: the largest tool error over HOME..P10 in each of {} cycles\\n"
+                      "box: quartiles, thick bar: median, whiskers: min and max\"\n",
+                      result.options.cycles)
+       << axes(spreads, 1.5) << "set ylabel 'largest tool error in one cycle, mm (log scale)'\nset boxwidth 0.6\n"
+                           "set style fill solid 0.35 border\nplot ";
+    for (std::size_t si = 0; si < strategies; ++si) {
+      const Strategy strategy = result.options.strategies[si];
+      gp << fmt::format("'spread.dat' index {0} using 1:2:3:4:5 with candlesticks whiskerbars 0.5 lc rgb '{1}' "
+                        "title '{2}', 'spread.dat' index {0} using 1:6:6:6:6 with candlesticks lc rgb '{1}' lw 3 "
+                        "notitle{3}",
+                        si, colour_of(strategy), to_string(strategy), si + 1 < strategies ? ", " : "\n");
+    }
+    gp << "unset logscale y\nset format y '% h'\nset style fill empty\nset grid xtics ytics nomytics\n";
+  }
+  gp << "set key outside right top vertical\nset xrange [*:*]\nset yrange [0:*]\n"
         "set xlabel 'trajectory point'\nset ylabel 'tool error |FK(true) - FK(believed)|, mm'\n"
-        "set xtics ('HOME' 0, 'P1' 1, 'P2' 2, 'P3' 3, 'P4' 4, 'P5' 5, 'P6' 6, 'P7' 7, 'P8' 8, 'P9' 9, 'P10' 10)\n";
+        "set xtics ('HOME' 0, 'P1' 1, 'P2' 2, 'P3' 3, 'P4' 4, 'P5' 5, 'P6' 6, 'P7' 7, 'P8' 8, 'P9' 9, 'P10' 10) "
+        "scale 1\n";
   int block = 0;
   for (const Strategy strategy : result.options.strategies) {
-    gp << fmt::format("set output 'error_{}.png'\nset title 'tool error per point: {} ({} cycles per switch type)'\n",
+    gp << fmt::format("set output 'error_{}.png'\nset title 'Tool error per point: {} ({} cycles per switch type)'\n",
                       to_string(strategy), to_string(strategy), result.options.cycles);
     gp << "plot ";
     int column = 2;
@@ -376,26 +502,26 @@ std::string write_plots(const std::filesystem::path& dir, const StudyResult& res
       if (!first)
         gp << ", ";
       first = false;
-      gp << fmt::format("'per_point.dat' index {0} using 1:{1} with linespoints title '{2} mean', "
-                        "'per_point.dat' index {0} using 1:{3} with lines dashtype 2 title '{2} p99'",
-                        block, column, emulator::to_string(type), column + 1);
+      gp << fmt::format("'per_point.dat' index {0} using 1:{1} with linespoints pt 7 lc rgb '{4}' title '{2} mean', "
+                        "'per_point.dat' index {0} using 1:{3} with lines dashtype 2 lc rgb '{4}' title '{2} p99'",
+                        block, column, emulator::to_string(type), column + 1, colour_of(type));
       column += 2;
     }
     gp << "\n";
     ++block;
   }
   if (hazard != nullptr) {
-    write_hazard_csv(dir / "hazard.csv", *hazard);
     std::ofstream dat = open_for_writing(dir / "hazard.dat");
     for (const HazardPoint& p : hazard->points) {
       const double n = std::max(1, p.homings - p.failed);
       dat << fmt::format("{:.5f} {:.5f} {:.5f}\n", p.fraction_of_period, p.neighbour_pulse / n, p.warnings / n);
     }
-    gp << "set output 'hazard.png'\nset title 'switch + index homing: neighbouring pulse taken vs switch edge position'\n"
-          "set xtics auto\nset xlabel 'distance from the switch edge to the home index / index period'\n"
-          "set ylabel 'fraction of homings'\nset yrange [0:1.05]\n"
-          "plot 'hazard.dat' using 1:2 with linespoints title 'took the neighbouring pulse', "
-          "'hazard.dat' using 1:3 with lines dashtype 2 title 'master warned (index_distance)'\n";
+    gp << "set output 'hazard.png'\nset title 'Switch + index homing: neighbouring index pulse taken, by where the "
+          "switch edge lies'\n"
+          "set xtics auto\nset xrange [0:1]\nset xlabel 'distance from the switch edge to the home index / index period'\n"
+          "set ylabel 'fraction of homings'\nset yrange [0:1.05]\nset key below horizontal\n"
+          "plot 'hazard.dat' using 1:2 with linespoints pt 7 lc rgb '#d95f02' title 'took the neighbouring pulse', "
+          "'hazard.dat' using 1:3 with lines dashtype 2 lw 2 lc rgb '#1b9e77' title 'master warned (index_distance)'\n";
   }
   gp.close();
   if (!gnuplot_on_path()) {
@@ -406,7 +532,73 @@ std::string write_plots(const std::filesystem::path& dir, const StudyResult& res
   const std::string command = fmt::format("cd '{}' && gnuplot plots.gp", dir.string());
   if (std::system(command.c_str()) != 0)  // NOLINT: our own folder name
     return fmt::format("gnuplot failed on {}; run '{}' to see why", (dir / "plots.gp").string(), command);
-  return fmt::format("plots: {}/error_<strategy>.png{} (gnuplot)", dir.string(), hazard ? ", hazard.png" : "");
+  return fmt::format("plots: {}/{}error_<strategy>.png{} (gnuplot)", dir.string(),
+                     any ? "tool_error.png, spread.png, " : "", hazard ? ", hazard.png" : "");
+}
+
+std::string write_report(const std::filesystem::path& dir, const StudyResult& result, const HazardResult* hazard,
+                         const PaperTableCheck& paper, bool plots) {
+  std::string text = summary_text(result, paper);
+  if (hazard != nullptr)
+    text += "\n" + hazard_text(*hazard);
+  {
+    std::ofstream out = open_for_writing(dir / "summary.txt");
+    out << text;
+  }
+  write_summary_json(dir / "summary.json", result, paper, hazard);
+  if (hazard != nullptr)
+    write_hazard_csv(dir / "hazard.csv", *hazard);
+  if (plots)
+    text += "\n" + write_plots(dir, result, hazard) + "\n";
+  return text;
+}
+
+std::string timing_text(const RunTiming& study, const RunTiming* hazard) {
+  const auto line = [](std::string_view what, const RunTiming& t) {
+    return fmt::format("{}: {:.0f} simulated s in {:.1f} s wall, {:.1f} s CPU ({} threads): {:.0f} simulated s per "
+                       "wall s, {:.0f} per CPU s\n",
+                       what, t.simulated_s, t.wall_s, t.cpu_s, t.threads, t.wall_s > 0.0 ? t.simulated_s / t.wall_s : 0.0,
+                       t.cpu_s > 0.0 ? t.simulated_s / t.cpu_s : 0.0);
+  };
+  std::string out = line("Speed, study", study);
+  if (hazard != nullptr)
+    out += line("Speed, hazard sweep", *hazard);
+  return out;
+}
+
+void write_timing_json(const std::filesystem::path& file, const RunTiming& study, const RunTiming* hazard,
+                       double total_wall_s, double total_cpu_s) {
+  const auto timing_json = [](const RunTiming& t) {
+    return nlohmann::json{{"simulated_s", t.simulated_s},
+                          {"wall_s", t.wall_s},
+                          {"cpu_s", t.cpu_s},
+                          {"threads", t.threads},
+                          {"simulated_s_per_wall_s", t.wall_s > 0 ? t.simulated_s / t.wall_s : 0.0},
+                          {"simulated_s_per_cpu_s", t.cpu_s > 0 ? t.simulated_s / t.cpu_s : 0.0}};
+  };
+  nlohmann::json j;
+  j["version"] = std::string(ds402::kVersion);
+  j["note"] = "how long this run took on this machine; not a result of the study (it differs from run to run)";
+  j["study"] = timing_json(study);
+  if (hazard != nullptr)
+    j["hazard"] = timing_json(*hazard);
+  j["total_wall_s"] = total_wall_s;
+  j["total_cpu_s"] = total_cpu_s;
+  open_for_writing(file) << j.dump(2) << '\n';
+}
+
+void write_merge_timing_json(const std::filesystem::path& file, const std::vector<std::filesystem::path>& shards) {
+  nlohmann::json j;
+  j["version"] = std::string(ds402::kVersion);
+  j["note"] = "a merge: each shard's timing.json as it ran; not a result of the study";
+  nlohmann::json list = nlohmann::json::array();
+  for (const std::filesystem::path& dir : shards) {
+    std::ifstream in(dir / "timing.json");
+    nlohmann::json timing = nlohmann::json::parse(in, nullptr, false);
+    list.push_back({{"folder", dir.string()}, {"timing", timing.is_discarded() ? nlohmann::json() : timing}});
+  }
+  j["shards"] = list;
+  open_for_writing(file) << j.dump(2) << '\n';
 }
 
 }  // namespace study

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <optional>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include "canopen/bus.hpp"
@@ -95,19 +96,29 @@ inline double cpu_seconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-/// Runs `worker` on `threads` threads (this one included) and rethrows the
-/// first exception one of them threw. A worker that throws must make the
-/// others stop taking work.
+/// Runs `worker` on up to `threads` threads (this one included; no more than
+/// `items`, the work it shares out) and rethrows the first exception one of
+/// them threw. A worker that throws must make the others stop taking work.
+/// When the system refuses another thread, the ones started do the work (the
+/// results do not depend on how many). Returns the threads that ran.
 template <class Worker>
-void run_on_threads(unsigned threads, Worker worker, std::exception_ptr& error) {
+unsigned run_on_threads(unsigned threads, std::size_t items, Worker worker, std::exception_ptr& error) {
+  const auto wanted = static_cast<unsigned>(std::max<std::size_t>(1, std::min<std::size_t>(threads, items)));
   std::vector<std::thread> pool;
-  for (unsigned t = 1; t < std::max(1U, threads); ++t)
-    pool.emplace_back(worker);
+  pool.reserve(wanted - 1);
+  for (unsigned t = 1; t < wanted; ++t) {
+    try {
+      pool.emplace_back(worker);
+    } catch (const std::system_error&) {
+      break;  // EAGAIN: fewer workers, same results
+    }
+  }
   worker();
   for (std::thread& t : pool)
     t.join();
   if (error)
     std::rethrow_exception(error);
+  return static_cast<unsigned>(pool.size()) + 1;
 }
 
 }  // namespace study::detail

@@ -6,6 +6,14 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <optional>
+#include <string>
+#include <unistd.h>
 #include <vector>
 
 #include "emulator/physics_config.hpp"
@@ -14,7 +22,9 @@
 #include "kinematics/trajectory.hpp"
 #include "study/accuracy_study.hpp"
 #include "study/hazard_sweep.hpp"
+#include "study/shard.hpp"
 #include "study/study_report.hpp"
+#include "study/study_rows.hpp"
 
 namespace {
 
@@ -224,4 +234,218 @@ TEST_CASE("study: the paper's Table III read as radians reproduces Tables VI and
   CHECK(check.max_difference_in < 0.002);
   CHECK(check.max_difference_if_degrees_in > 10.0 * check.max_difference_in);
   CHECK(check.recomputed_in[5][0] == Approx(-0.0710).margin(0.0005));  // P5 x, the paper's largest
+}
+
+namespace {
+
+/// A scratch folder, removed at the end of the test.
+struct ScratchDir {
+  std::filesystem::path path = std::filesystem::temp_directory_path() /
+                               ("ds402-test-study-" + std::to_string(::getpid()) + "-" + std::to_string(counter()++));
+  ScratchDir() { std::filesystem::create_directories(path); }
+  ~ScratchDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  static int& counter() {
+    static int n = 0;
+    return n;
+  }
+};
+
+study::EnvironmentLookup environment(std::map<std::string, std::string> values) {
+  return [values](const char* name) -> std::optional<std::string> {
+    const auto it = values.find(name);
+    if (it == values.end())
+      return std::nullopt;
+    return it->second;
+  };
+}
+
+void check_same_rows(const study::CycleResult& a, const study::CycleResult& b) {
+  INFO(emulator::to_string(a.switch_type) << " / " << study::to_string(a.strategy) << " cycle " << a.cycle);
+  CHECK(a.switch_type == b.switch_type);
+  CHECK(a.strategy == b.strategy);
+  CHECK(a.cycle == b.cycle);
+  CHECK(a.seed == b.seed);
+  CHECK(a.complete == b.complete);
+  CHECK(a.simulated_s == b.simulated_s);
+  for (std::size_t i = 0; i < a.axes.size(); ++i) {
+    CHECK(a.axes[i].error_rad == b.axes[i].error_rad);
+    CHECK(a.axes[i].error_counts == b.axes[i].error_counts);
+    CHECK(a.axes[i].error_encoder_counts == b.axes[i].error_encoder_counts);
+    CHECK(a.axes[i].index_distance == b.axes[i].index_distance);
+    CHECK(a.axes[i].index_warning == b.axes[i].index_warning);
+    CHECK(a.axes[i].final_direction == b.axes[i].final_direction);
+  }
+  for (std::size_t k = 0; k < a.tool_error_mm.size(); ++k) {
+    CHECK(a.tool_error_mm[k] == b.tool_error_mm[k]);
+    CHECK(a.tool_error_norm_mm[k] == b.tool_error_norm_mm[k]);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("study: --shard I/N slices every cycle into exactly one of N contiguous ranges", "[study][shard]") {
+  for (const int total : {0, 1, 4, 7, 1000}) {
+    for (const int n : {1, 2, 3, 8, 13}) {
+      INFO(total << " cycles in " << n << " shards");
+      int next = 0;
+      for (int i = 0; i < n; ++i) {
+        const study::IndexRange r = study::shard_range(study::Shard{i, n}, total);
+        CHECK(r.begin == next);
+        CHECK(r.size() >= total / n);
+        CHECK(r.size() <= total / n + 1);
+        next = r.end;
+      }
+      CHECK(next == total);
+    }
+  }
+  CHECK(study::shard_range(study::Shard{2, 3}, 4) == study::IndexRange{2, 4});
+}
+
+TEST_CASE("study: --shard takes I/N, or env/N from JOB_COMPLETION_INDEX or SLURM_ARRAY_TASK_ID", "[study][shard]") {
+  const auto none = environment({});
+  const study::Shard s = study::parse_shard("2/5", none);
+  CHECK(s.index == 2);
+  CHECK(s.count == 5);
+  CHECK(study::parse_shard("env/4", environment({{"JOB_COMPLETION_INDEX", "3"}})).index == 3);
+  // A Slurm array numbered from 1: the index counts from SLURM_ARRAY_TASK_MIN.
+  CHECK(study::parse_shard("env/4", environment({{"SLURM_ARRAY_TASK_ID", "4"}, {"SLURM_ARRAY_TASK_MIN", "1"}})).index ==
+        3);
+  CHECK(study::parse_shard("env/4", environment({{"SLURM_ARRAY_TASK_ID", "0"}})).index == 0);
+  // Kubernetes first when both are set (a Slurm variable leaking into a pod's environment).
+  CHECK(study::parse_shard("env/4", environment({{"JOB_COMPLETION_INDEX", "1"}, {"SLURM_ARRAY_TASK_ID", "2"}})).index ==
+        1);
+  const auto message = [&](std::string_view text, const study::EnvironmentLookup& env) {
+    try {
+      study::parse_shard(text, env);
+    } catch (const study::ShardError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  using Catch::Matchers::Contains;
+  CHECK_THAT(message("4/4", none), Contains("I = 4 is not in 0..3"));
+  CHECK_THAT(message("-1/4", none), Contains("I = -1 is not in 0..3"));
+  CHECK_THAT(message("1/0", none), Contains("N is not a whole number of 1 or more"));
+  CHECK_THAT(message("3", none), Contains("no '/'"));
+  CHECK_THAT(message("x/3", none), Contains("neither a whole number nor 'env'"));
+  CHECK_THAT(message("env/3", none), Contains("neither JOB_COMPLETION_INDEX"));
+  CHECK_THAT(message("env/3", environment({{"SLURM_ARRAY_TASK_ID", "5"}})), Contains("--array=0-2"));
+  CHECK_THAT(message("env/3", environment({{"JOB_COMPLETION_INDEX", "one"}})), Contains("'one' is not a whole number"));
+}
+
+TEST_CASE("study: cycles.csv and hazard_homings.csv read back the very doubles written", "[study][shard]") {
+  const ScratchDir dir;
+  study::CycleResult c;
+  c.switch_type = SwitchType::Optical;
+  c.strategy = Strategy::TouchProbe;
+  c.cycle = 17;
+  c.seed = std::numeric_limits<std::uint64_t>::max();
+  c.complete = true;
+  c.simulated_s = 7.123456789012345;
+  const std::array<double, 6> awkward = {1.0 / 3.0, -0.0, 5e-324, -1.7976931348623157e308, 0.1, -2.5e-7};
+  for (std::size_t i = 0; i < c.axes.size(); ++i) {
+    c.axes[i].error_rad = awkward[i] * 1e-3;
+    c.axes[i].error_counts = awkward[i + 1];
+    c.axes[i].error_encoder_counts = -static_cast<std::int64_t>(i);
+    c.axes[i].final_direction = i % 2 == 0 ? -1 : 1;
+    c.axes[i].index_warning = i == 3;
+    if (i != 2)
+      c.axes[i].index_distance = 8000 - static_cast<std::int64_t>(i);
+  }
+  for (std::size_t k = 0; k < c.tool_error_mm.size(); ++k) {
+    c.tool_error_mm[k] = {awkward[k % 6], std::sqrt(static_cast<double>(k) + 2.0), -1.0 / (static_cast<double>(k) + 7.0)};
+    c.tool_error_norm_mm[k] = std::exp(-static_cast<double>(k));
+  }
+  study::write_cycles_csv(dir.path / "cycles.csv", {c});
+  const auto back = study::read_cycles_csv(dir.path / "cycles.csv");
+  REQUIRE(back.size() == 1);
+  check_same_rows(c, back[0]);
+  CHECK(std::signbit(back[0].axes[0].error_counts));  // -0 stays -0
+
+  study::HazardHoming h;
+  h.number = 41;
+  h.point = 1;
+  h.seed = 123456789;
+  h.complete = true;
+  h.home_counts = -16000.000000000002;
+  h.neighbour_pulse = true;
+  h.simulated_s = 3.0000000000000004;
+  study::write_hazard_homings_csv(dir.path / "hazard_homings.csv", {h});
+  const auto hb = study::read_hazard_homings_csv(dir.path / "hazard_homings.csv");
+  REQUIRE(hb.size() == 1);
+  CHECK(hb[0].home_counts == h.home_counts);
+  CHECK(hb[0].simulated_s == h.simulated_s);
+  CHECK(hb[0].neighbour_pulse);
+  CHECK_FALSE(hb[0].warned);
+
+  // A damaged row: file, line and column named.
+  {
+    std::ofstream(dir.path / "hazard_homings.csv", std::ios::app) << "42,1,7,1,zero,0,0,1.5\n";
+  }
+  try {
+    study::read_hazard_homings_csv(dir.path / "hazard_homings.csv");
+    FAIL("a damaged row was read");
+  } catch (const study::RowsError& e) {
+    CHECK_THAT(e.what(), Catch::Matchers::Contains("hazard_homings.csv:3: column home_counts: 'zero' is not a number"));
+  }
+}
+
+TEST_CASE("study: a shard's cycles and homings are the whole run's, and its rows give the whole run's report",
+          "[study][shard]") {
+  const std::uint64_t seed = 21;
+  INFO("seed " << seed);
+  study::StudyOptions options;
+  options.cycles = 3;
+  options.seed = seed;
+  options.switch_types = {SwitchType::InductiveProximity};
+  options.strategies = {Strategy::SwitchOnly, Strategy::SwitchIndex};
+  options.threads = 2;
+  const auto whole = study::run_study(paper_robot_setup(), kinematics::paper_robot(), options);
+  options.range = study::IndexRange{1, 3};
+  const auto part = study::run_study(paper_robot_setup(), kinematics::paper_robot(), options);
+  REQUIRE(whole.cycles.size() == 6);
+  REQUIRE(part.cycles.size() == 4);
+  for (std::size_t b = 0; b < 2; ++b) {
+    for (std::size_t c = 0; c < 2; ++c)
+      check_same_rows(whole.cycles[b * 3 + 1 + c], part.cycles[b * 2 + c]);
+  }
+
+  // The report of rows read back from cycles.csv is the run's, to the byte.
+  const ScratchDir dir;
+  study::write_cycles_csv(dir.path / "cycles.csv", whole.cycles);
+  study::StudyResult from_rows;
+  from_rows.options = whole.options;
+  from_rows.cycles = study::read_cycles_csv(dir.path / "cycles.csv");
+  study::summarize_all(from_rows, paper_robot_setup());
+  const study::PaperTableCheck paper = study::paper_table_check(kinematics::paper_robot());
+  CHECK(study::summary_text(from_rows, paper) == study::summary_text(whole, paper));
+  CHECK(from_rows.simulated_s == whole.simulated_s);
+
+  study::HazardOptions hazard;
+  hazard.seed = seed;
+  hazard.homings = 2;
+  hazard.threads = 2;
+  hazard.distances_counts = {150.0, 8000.0};
+  const auto sweep = study::run_hazard_sweep(paper_robot_setup(), hazard);
+  hazard.range = study::IndexRange{1, 3};
+  const auto slice = study::run_hazard_sweep(paper_robot_setup(), hazard);
+  REQUIRE(sweep.homings.size() == 4);
+  REQUIRE(slice.homings.size() == 2);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const study::HazardHoming& a = sweep.homings[k + 1];
+    const study::HazardHoming& b = slice.homings[k];
+    CHECK(a.number == b.number);
+    CHECK(a.point == b.point);
+    CHECK(a.seed == b.seed);
+    CHECK(a.home_counts == b.home_counts);
+    CHECK(a.simulated_s == b.simulated_s);
+  }
+  CHECK(sweep.points[0].homings == 2);
+  CHECK(slice.points[0].homings == 1);  // homing 1 is point 0's second, 2 point 1's first
+  CHECK(slice.points[1].homings == 1);
 }

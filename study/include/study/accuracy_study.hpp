@@ -41,7 +41,8 @@
 //
 // Seeds. Cycle c of switch type t uses the same seed for every strategy (the
 // same switch draws and start positions: a paired comparison); results do not
-// depend on the number of threads.
+// depend on the number of threads, nor on which cycles one run homes
+// (StudyOptions::range: a shard of the study, study/shard.hpp).
 
 #include <array>
 #include <cstdint>
@@ -61,6 +62,17 @@ namespace study {
 inline constexpr int kAxes = 5;
 /// HOME, P1 .. P10 (kinematics::paper_trajectory()).
 inline constexpr int kPoints = 11;
+
+/// The threads a run uses unless told: std::thread::hardware_concurrency(), at least 1.
+unsigned default_threads();
+
+/// A half-open range [begin, end) of cycle (or homing) numbers.
+struct IndexRange {
+  int begin = 0;
+  int end = 0;
+  int size() const { return end > begin ? end - begin : 0; }
+  bool operator==(const IndexRange&) const = default;
+};
 
 enum class Strategy : std::uint8_t { SwitchOnly, SwitchIndex, AndWired, TouchProbe };
 inline constexpr std::array<Strategy, 4> kAllStrategies = {Strategy::SwitchOnly, Strategy::SwitchIndex,
@@ -87,7 +99,14 @@ struct StudyOptions {
   /// EmulatedDriveOptions::min_wake_interval (drives run every control cycle
   /// at its own physics time either way; this sets how often they wake).
   canopen::Duration min_wake_interval = std::chrono::milliseconds(10);
-  unsigned threads = 2;
+  /// The cycles this run homes in every (switch type, strategy) block, inside
+  /// [0, cycles); empty: all of them. A shard's part (study/shard.hpp).
+  std::optional<IndexRange> range;
+  /// Worker threads (at most one per cycle is started).
+  unsigned threads = default_threads();
+
+  /// [0, cycles) or `range`.
+  IndexRange cycle_range() const { return range ? *range : IndexRange{0, cycles}; }
 };
 
 /// One homing of one axis in one cycle.
@@ -161,13 +180,21 @@ struct Summary {
   int index_warnings = 0;         ///< axes whose index-distance warning fired
 };
 
+/// What one run measured about itself (not about the robot): differs from run
+/// to run, so it is kept apart from the results (timing.json, never merged).
+struct RunTiming {
+  double simulated_s = 0.0;  ///< virtual time of every homing this run did
+  double cpu_s = 0.0;        ///< CPU time of the whole process while it ran (every thread)
+  double wall_s = 0.0;       ///< steady-clock time it took
+  unsigned threads = 0;      ///< worker threads it started
+};
+
 struct StudyResult {
   StudyOptions options;
   std::vector<CycleResult> cycles;  ///< type, then strategy, then cycle
   std::vector<Summary> summaries;   ///< type, then strategy
-  double simulated_s = 0.0;
-  double cpu_s = 0.0;   ///< CPU time of all threads
-  double wall_s = 0.0;
+  double simulated_s = 0.0;         ///< the sum over `cycles`, in their order
+  RunTiming timing;
   bool touch_probe_available = true;
 };
 
@@ -185,13 +212,20 @@ CycleResult run_cycle(const emulator::RobotSetup& robot, const kinematics::Robot
 /// The seed of cycle `cycle` for switch type `type` (the same for every strategy).
 std::uint64_t cycle_seed(std::uint64_t seed, emulator::SwitchType type, int cycle);
 
-/// Every cycle of every switch type and strategy, on options.threads threads.
-/// `progress` (may be empty) is called from the worker threads, serialised,
-/// after each finished (type, strategy) block.
+/// The cycles options.cycle_range() of every switch type and strategy, on
+/// options.threads threads. `progress` (may be empty) is called from the
+/// worker threads, serialised, after each finished (type, strategy) block.
+/// Throws std::invalid_argument for options out of range (naming the option).
 StudyResult run_study(const emulator::RobotSetup& robot, const kinematics::Robot& arm, StudyOptions options,
                       const std::function<void(const Summary&)>& progress = {});
 
+/// The summary of one (type, strategy) block from its rows in `cycles`.
 Summary summarize(const std::vector<CycleResult>& cycles, const emulator::RobotSetup& robot,
                   emulator::SwitchType type, Strategy strategy);
+
+/// Fills result.summaries and result.simulated_s from result.cycles (rows in
+/// block order): what a run and a merge of shards (study/shard.hpp) both do,
+/// so that the report is a function of the rows alone.
+void summarize_all(StudyResult& result, const emulator::RobotSetup& robot);
 
 }  // namespace study

@@ -12,8 +12,14 @@
 // home lands one period (or more) away from where the nominal edge puts it,
 // and how often the master's warning (AxisHomeReport::index_distance, from
 // the drive's 0x2000 measurement) fires.
+//
+// Homings are numbered point * homings + h; each has its own seed (from its
+// number), so a run of some of them (HazardOptions::range: a shard, see
+// study/shard.hpp) gives the same rows as a run of all. The table is counted
+// from the rows (count_homings), in a run and in a merge alike.
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "emulator/axis_config.hpp"
@@ -33,7 +39,23 @@ struct HazardOptions {
   double start_min_deg = 1.0;
   double start_max_deg = 6.0;
   canopen::Duration min_wake_interval = std::chrono::milliseconds(10);
-  unsigned threads = 2;
+  /// The homings this run does, inside [0, points x homings); empty: all.
+  std::optional<IndexRange> range;
+  unsigned threads = default_threads();
+};
+
+/// One homing of the sweep: a row of hazard_homings.csv.
+struct HazardHoming {
+  int number = 0;  ///< point * homings + h
+  int point = 0;
+  std::uint64_t seed = 0;
+  bool complete = false;
+  /// Where the axis homed, true angle minus the nominal home (the index at 0),
+  /// counts; 0 when not complete.
+  double home_counts = 0.0;
+  bool neighbour_pulse = false;  ///< |home_counts| >= half an index period
+  bool warned = false;           ///< index_distance->too_close
+  double simulated_s = 0.0;
 };
 
 struct HazardPoint {
@@ -56,11 +78,24 @@ struct HazardResult {
   double index_period_counts = 0.0;
   double index_period_deg = 0.0;  ///< at the output: 360 / gear ratio
   std::vector<HazardPoint> points;
-  double simulated_s = 0.0;
-  double cpu_s = 0.0;
-  double wall_s = 0.0;
+  std::vector<HazardHoming> homings;  ///< by number
+  double simulated_s = 0.0;           ///< the sum over `homings`, in their order
+  RunTiming timing;
 };
 
+/// The sweep's grid: index period, points (distance, repeatability, margin),
+/// no homings yet. Throws std::invalid_argument for options out of range.
+HazardResult hazard_grid(const emulator::RobotSetup& robot, const HazardOptions& options);
+
+/// points x homings: how many homings the whole sweep does.
+int hazard_homings_total(const HazardOptions& options);
+
+/// Counts result.homings into result.points (homings, failed, neighbour_pulse,
+/// warnings, warned_neighbour) and sums simulated_s. Throws
+/// std::invalid_argument for a row whose point is not on the grid.
+void count_homings(HazardResult& result);
+
+/// hazard_grid, the homings options.range (or all), count_homings.
 HazardResult run_hazard_sweep(const emulator::RobotSetup& robot, const HazardOptions& options);
 
 }  // namespace study

@@ -1,7 +1,11 @@
 #pragma once
-// What the accuracy study writes: the summary table (text), every cycle as
-// CSV, the summary as JSON, and gnuplot plots of the tool error along the
-// trajectory per strategy. Also the comparison with the paper (its Tables III,
+// What the accuracy study writes, from its rows alone (study/study_rows.hpp:
+// a run and a merge of shards write the same bytes): the summary table
+// (text), the summary as JSON, the hazard table, and gnuplot figures: every
+// strategy and switch type on one log axis (tool_error.png), the spread over
+// the cycles as box plots (spread.png), the tool error along the trajectory
+// per strategy (error_<strategy>.png) and the hazard sweep (hazard.png).
+// How long a run took is apart (timing.json): the machine's, not the study's. Also the comparison with the paper (its Tables III,
 // VI and VII, and the conclusion's "about 72 %" and "under 0.025 mm").
 //
 // The paper's Table III unit. Read as radians of joint error, row k + 1 of
@@ -48,15 +52,28 @@ double improvement_over_switch_only(const StudyResult& result, emulator::SwitchT
 std::string summary_text(const StudyResult& result, const PaperTableCheck& paper);
 std::string hazard_text(const HazardResult& hazard);
 
-void write_cycles_csv(const std::filesystem::path& file, const StudyResult& result);
 void write_summary_json(const std::filesystem::path& file, const StudyResult& result, const PaperTableCheck& paper,
                         const HazardResult* hazard);
 void write_hazard_csv(const std::filesystem::path& file, const HazardResult& hazard);
 
-/// Writes <dir>/plots.gp and the data it reads (<dir>/per_point.dat,
-/// <dir>/hazard.dat), and runs `gnuplot plots.gp` in `dir` when gnuplot is on
-/// PATH: error_<strategy>.png per strategy and hazard.png. Returns what it did
-/// (or how to make the plots by hand).
+/// Writes <dir>/plots.gp and the data it reads (per_point.dat, tool_error.dat,
+/// spread.dat, hazard.dat), and runs `gnuplot plots.gp` in `dir` when gnuplot
+/// is on PATH: tool_error.png, spread.png, error_<strategy>.png per strategy
+/// and hazard.png. Returns what it did (or how to make the plots by hand).
 std::string write_plots(const std::filesystem::path& dir, const StudyResult& result, const HazardResult* hazard);
+
+/// summary.txt, summary.json, hazard.csv (with `hazard`) and, with `plots`,
+/// write_plots(): everything computed from the rows. Returns the summary text
+/// and what write_plots did.
+std::string write_report(const std::filesystem::path& dir, const StudyResult& result, const HazardResult* hazard,
+                         const PaperTableCheck& paper, bool plots);
+
+/// The speed lines: simulated s, wall s, CPU s and threads of the study and the sweep.
+std::string timing_text(const RunTiming& study, const RunTiming* hazard);
+/// timing.json: the same, and the whole run's wall and CPU time (rows, report and plots included).
+void write_timing_json(const std::filesystem::path& file, const RunTiming& study, const RunTiming* hazard,
+                       double total_wall_s, double total_cpu_s);
+/// timing.json of a merge: each shard's timing.json (null where a shard has none).
+void write_merge_timing_json(const std::filesystem::path& file, const std::vector<std::filesystem::path>& shards);
 
 }  // namespace study
