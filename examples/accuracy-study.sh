@@ -1,8 +1,11 @@
 #!/bin/sh
 # The accuracy study (issue 7): every switch type x homing strategy, 1000
 # home-all cycles each, through the master and the emulated drives on virtual
-# time, plus the switch-to-index hazard sweep. Writes accuracy-study/ (or $1):
-# summary.txt, cycles.csv, summary.json, hazard.csv, plots (gnuplot).
+# time, plus the switch-to-index hazard sweep, on every core of this machine.
+# Writes accuracy-study/ (or $1): summary.txt, summary.json, hazard.csv, the
+# figures (gnuplot), the rows (cycles.csv, hazard_homings.csv), manifest.json,
+# robot.toml and timing.json. Across several machines: study-parallel.sh (GNU
+# parallel), study-slurm.sh (Slurm), study-k8s.yaml (Kubernetes).
 #
 #   examples/accuracy-study.sh [OUT_DIR] [ds402-study options, e.g. --cycles 100]
 set -eu

@@ -360,11 +360,11 @@ std::vector<double> worst_per_cycle(const StudyResult& result, emulator::SwitchT
   return values;
 }
 
-/// The log axis of the comparison and spread figures: half the lowest value
-/// (the lowest points clear the frame) up to the decade above `headroom`
-/// times the highest (room for the labels above the points).
+/// The log axis of the comparison and spread figures, whole decades: from the
+/// one below the lowest value (with room: the lowest points clear the frame)
+/// to the one above `headroom` times the highest (room for labels above).
 std::pair<double, double> log_axis(double lo, double hi, double headroom) {
-  return {0.5 * lo, std::pow(10.0, std::ceil(std::log10(headroom * hi)))};
+  return {std::pow(10.0, std::floor(std::log10(lo / 1.5))), std::pow(10.0, std::ceil(std::log10(headroom * hi)))};
 }
 
 /// The x position of a block in the grouped figures: one group per switch
@@ -487,7 +487,7 @@ std::string write_plots(const std::filesystem::path& dir, const StudyResult& res
     }
     gp << "unset logscale y\nset format y '% h'\nset style fill empty\nset grid xtics ytics nomytics\n";
   }
-  gp << "set key outside right top vertical\nset xrange [*:*]\nset yrange [0:*]\n"
+  gp << "set key below vertical maxrows 2\nset xrange [*:*]\nset yrange [0:*]\n"
         "set xlabel 'trajectory point'\nset ylabel 'tool error |FK(true) - FK(believed)|, mm'\n"
         "set xtics ('HOME' 0, 'P1' 1, 'P2' 2, 'P3' 3, 'P4' 4, 'P5' 5, 'P6' 6, 'P7' 7, 'P8' 8, 'P9' 9, 'P10' 10) "
         "scale 1\n";
