@@ -12,7 +12,8 @@
 # rows), then merges; ds402-study merge refuses shards that do not belong
 # together. Image: any image with ds402 installed (cmake --install build/default
 # --prefix /usr/local); set it in both Jobs. Keep completions, parallelism and
-# the N of --shard env/N the same number.
+# the N of --shard env/N the same number, and start on an empty volume (the
+# merge Job counts manifests: an earlier run's would start it too early).
 apiVersion: v1
 kind: PersistentVolumeClaim
 metadata:
@@ -31,7 +32,7 @@ spec:
   completionMode: Indexed
   completions: 8
   parallelism: 8
-  backoffLimitPerIndex: 2   # Kubernetes >= 1.28; older clusters: use backoffLimit
+  backoffLimit: 16          # retries over all indexes (or backoffLimitPerIndex on Kubernetes >= 1.29)
   template:
     spec:
       restartPolicy: Never
@@ -72,7 +73,7 @@ spec:
           args:
             - >-
               until [ "$(ls /results/shard-*/manifest.json 2>/dev/null | wc -l)" -ge 8 ]; do sleep 15; done;
-              exec ds402-study merge /results/shard-* --out /results/merged
+              exec ds402-study merge /results/shard-*/ --out /results/merged
           volumeMounts:
             - {name: results, mountPath: /results}
       volumes:

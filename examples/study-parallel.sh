@@ -51,4 +51,4 @@ remote=""
 parallel --sshlogin "$hosts" --jobs 1 --halt now,fail=1 $remote \
   "$study" --config robot.toml --out 'shard-{}' --shard '{}'/"$shards" "$@" \
   ::: $(seq 0 $((shards - 1)))
-"$study" merge shard-* --out merged
+"$study" merge shard-*/ --out merged

@@ -26,7 +26,7 @@ case "${1:-}" in
   --merge-task)
     shift
     out=$1
-    exec "$DS402_STUDY" merge "$out"/shard-* --out "$out/merged"
+    exec "$DS402_STUDY" merge "$out"/shard-*/ --out "$out/merged"
     ;;
 esac
 
@@ -36,16 +36,16 @@ command -v sbatch >/dev/null 2>&1 || { echo "study-slurm: no sbatch here: run th
 out=$(mkdir -p "$1" && cd "$1" && pwd)
 shift
 shards=${SHARDS:-8}
-export DS402_STUDY=${DS402_STUDY:-$(command -v ds402-study || echo ds402-study)}
+export DS402_STUDY="${DS402_STUDY:-$(command -v ds402-study || echo ds402-study)}"
 cp "${DS402_CONFIG:-$here/examples/robot.toml}" "$out/robot.toml"
 cp "$0" "$out/study-slurm.sh"
 
 # shellcheck disable=SC2086
 array=$(sbatch --parsable --job-name=ds402-study --array="0-$((shards - 1))" --cpus-per-task="${CPUS:-4}" \
-  --time="${TIME:-01:00:00}" --output="$out/shard-%a.log" --export=ALL ${SBATCH_ARGS:-} \
+  --time="${TIME:-01:00:00}" --output="$out/slurm-shard-%a.log" --export=ALL ${SBATCH_ARGS:-} \
   "$out/study-slurm.sh" --shard-task "$out" "$shards" "$@")
 # shellcheck disable=SC2086
 merge=$(sbatch --parsable --job-name=ds402-study-merge --dependency="afterok:${array%%;*}" --cpus-per-task=1 \
-  --time=00:30:00 --output="$out/merge.log" --export=ALL ${SBATCH_ARGS:-} \
+  --time=00:30:00 --output="$out/slurm-merge.log" --export=ALL ${SBATCH_ARGS:-} \
   "$out/study-slurm.sh" --merge-task "$out")
 echo "submitted: shards job $array (array 0-$((shards - 1))), merge job $merge after it; result in $out/merged"
