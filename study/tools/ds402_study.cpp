@@ -20,6 +20,7 @@
 #pragma GCC diagnostic pop
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -27,6 +28,7 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <array>
 #include <optional>
 #include <sstream>
@@ -166,8 +168,12 @@ int run(RunArguments& args) {
 
   const std::filesystem::path dir(args.out_dir);
   std::filesystem::create_directories(dir);
-  std::fprintf(stderr, "ds402-study: %d cycles x %zu switch types x %zu strategies on %u threads ...\n",
-               options.cycle_range().size(), options.switch_types.size(), options.strategies.size(), options.threads);
+  // No more threads than cycles (run_study starts no idle ones).
+  const std::size_t cycles_run =
+      static_cast<std::size_t>(options.cycle_range().size()) * options.switch_types.size() * options.strategies.size();
+  std::fprintf(stderr, "ds402-study: %d cycles x %zu switch types x %zu strategies on %zu threads ...\n",
+               options.cycle_range().size(), options.switch_types.size(), options.strategies.size(),
+               std::max<std::size_t>(1, std::min<std::size_t>(options.threads, cycles_run)));
   const study::StudyResult result =
       study::run_study(robot.setup, robot.arm, options, [](const study::Summary& s) {
         std::fprintf(stderr, "  done: %-20s %-13s tool error mean %.4f mm, max %.4f mm\n",
@@ -270,7 +276,7 @@ int main(int argc, char** argv) {
   app.add_option("--hazard-homings", args.hazard.homings, "homings per switch position")
       ->capture_default_str()->check(CLI::Range(1, 100'000));
   app.add_option("--threads", args.options.threads, "worker threads (default: the cores, hardware_concurrency)")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()->check(CLI::Range(1U, std::numeric_limits<unsigned>::max()));
   app.add_option("--min-wake-ms", min_wake_ms,
                  "the drives wake at most this often (virtual ms; each control cycle still runs at its own time)")
       ->capture_default_str()->check(CLI::Range(0.0, 100.0));

@@ -15,11 +15,12 @@ fail_files="*.err"
 # Small but real: 4 cycles x 2 switch types x 2 strategies (shards of 1, 1 and
 # 2 cycles), 3 x 2 hazard homings (2 per shard).
 base=(--config "$config" --cycles 4 --switch micro_switch,optical --strategy switch_only,switch_index
-      --hazard-steps 3 --threads 2)
+      --hazard-steps 3)
 opts=("${base[@]}" --seed 5 --hazard-homings 2)
 
 "$study" "${opts[@]}" --out "$work/one" > "$work/one.out" 2> "$work/one.err" || fail "one run exited $?"
-"$study" "${opts[@]}" --out "$work/s0" --shard 0/3 > "$work/s0.out" 2> "$work/s0.err" || fail "shard 0/3 exited $?"
+# --threads above the old cap of 64 (and above the shard's 4 cycles: no idle threads are started).
+"$study" "${opts[@]}" --threads 65 --out "$work/s0" --shard 0/3 > "$work/s0.out" 2> "$work/s0.err" || fail "shard 0/3 exited $?"
 # The index from the environment, as a Kubernetes Indexed Job and a Slurm array give it.
 JOB_COMPLETION_INDEX=1 "$study" "${opts[@]}" --out "$work/s1" --shard env/3 > "$work/s1.out" 2> "$work/s1.err" \
   || fail "shard env/3 (JOB_COMPLETION_INDEX=1) exited $?"
@@ -27,6 +28,7 @@ SLURM_ARRAY_TASK_ID=3 SLURM_ARRAY_TASK_MIN=1 "$study" "${opts[@]}" --out "$work/
   > "$work/s2.out" 2> "$work/s2.err" || fail "shard env/3 (SLURM_ARRAY_TASK_ID=3, MIN=1) exited $?"
 grep -q '"cycle_range": \[\s*2,\s*4\s*\]' <(tr -d '\n' < "$work/s2/manifest.json") \
   || fail "shard 2/3 of 4 cycles should hold cycles 2..4: $(cat "$work/s2/manifest.json")"
+grep -q '"threads": 4' "$work/s0/timing.json" || fail "--threads 65 on 4 cycles: $(cat "$work/s0/timing.json")"
 [ ! -e "$work/s1/summary.txt" ] || fail "a shard wrote a report of its part alone"
 
 # Given in any order: the merge sorts them by their ranges.

@@ -13,6 +13,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <thread>
 #include <unistd.h>
 #include <vector>
 
@@ -287,6 +288,13 @@ void check_same_rows(const study::CycleResult& a, const study::CycleResult& b) {
 }
 
 }  // namespace
+
+TEST_CASE("study: --threads defaults to the cores (at least one)", "[study]") {
+  const unsigned cores = std::thread::hardware_concurrency();
+  INFO("hardware_concurrency " << cores);
+  CHECK(study::StudyOptions{}.threads == (cores > 0 ? cores : 1U));
+  CHECK(study::HazardOptions{}.threads == study::StudyOptions{}.threads);
+}
 
 TEST_CASE("study: --shard I/N slices every cycle into exactly one of N contiguous ranges", "[study][shard]") {
   for (const int total : {0, 1, 4, 7, 1000}) {
