@@ -8,7 +8,9 @@
 ds402_library(NAME cia402)
 
 target_sources(cia402 PRIVATE
+  src/axis_physics.cpp
   src/drive_state.cpp
+  src/homing_geometry.cpp
   src/robot_config.cpp
   src/homing_errors.cpp
   src/homing_method.cpp

@@ -14,6 +14,8 @@ target_sources(master PRIVATE
   src/motion.cpp
   src/motion_cyclic.cpp
   src/trajectory.cpp
+  src/gnuplot.cpp
+  src/homing_trace.cpp
 )
 
 # PLCopen homing function blocks (Part 1 MC_Home, Part 5 procedures): plcopen/README.md.

@@ -169,4 +169,11 @@ std::optional<HomeSwitchGeometry> geometry_of_method(int method) {
   return m->geometry;
 }
 
+std::optional<std::int8_t> switch_only_method(std::int8_t method) {
+  constexpr std::int8_t kIndexStep = 16;  // methods n and n + 16 differ only in the index step
+  if (method >= 1 && method <= 14) return static_cast<std::int8_t>(method + kIndexStep);
+  if (method >= 17 && method <= 30) return method;
+  return std::nullopt;
+}
+
 }  // namespace cia402

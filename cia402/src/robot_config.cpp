@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include "cia402/axis_physics.hpp"
 #include "config/config_table.hpp"
 
 namespace cia402 {
@@ -37,7 +38,8 @@ HomingSettings read_homing(ConfigTable& t, HomingSettings h) {
   h.switch_search_speed = static_cast<std::uint32_t>(t.integer("speed_switch", h.switch_search_speed, 1, 0xFFFF'FFFF));
   h.zero_search_speed = static_cast<std::uint32_t>(t.integer("speed_zero", h.zero_search_speed, 1, 0xFFFF'FFFF));
   h.acceleration = static_cast<std::uint32_t>(t.integer("acceleration", h.acceleration, 1, 0xFFFF'FFFF));
-  h.home_offset = static_cast<std::int32_t>(t.integer("home_offset", h.home_offset, INT32_MIN, INT32_MAX));
+  if (t.contains("home_offset"))
+    h.home_offset = static_cast<std::int32_t>(t.integer("home_offset", 0, INT32_MIN, INT32_MAX));
   h.index_margin_fraction = t.number("index_margin", h.index_margin_fraction, 0.0, 0.5);
   if (t.contains("timeout_s")) h.timeout_s = t.number("timeout_s", 0.0, 0.001, 86400.0);
   t.finish();
@@ -64,7 +66,9 @@ AxisSettings read_axis(ConfigTable& t, std::size_t position) {
     a.product_code = static_cast<std::uint32_t>(t.integer("product_code", 0, 1, kU32Max));
   }
   if (auto homing = t.table("homing")) a.homing = read_homing(*homing, a.homing);
-  for (auto key : kPhysicsTables) t.ignore(key);
+  // After [axis.homing]: the home switch's default geometry is the method's.
+  a.physics = read_axis_physics(t, a);
+  t.ignore("firmware");
   t.finish();
   return a;
 }
@@ -132,6 +136,7 @@ RobotSettings default_robot_settings() {
     AxisSettings a;
     a.name = std::string(kDefaultNames[i]);
     a.node = static_cast<std::uint8_t>(i + 1);
+    a.physics = default_axis_physics(a);
     robot.axes.push_back(a);
   }
   return robot;

@@ -8,30 +8,9 @@
 
 namespace emulator {
 
-std::string_view to_string(SwitchType type) {
-  switch (type) {
-    case SwitchType::MicroSwitch:
-      return "micro_switch";
-    case SwitchType::InductiveProximity:
-      return "inductive_proximity";
-    case SwitchType::Optical:
-      return "optical";
-  }
-  return "unknown";
-}
-
 SwitchCharacteristics default_characteristics(SwitchType type) {
-  // Paper, section II: errors from 20 µm (optical) to 200 µm (micro switch),
-  // the micro switch with the highest hysteresis, proximity switches between.
-  switch (type) {
-    case SwitchType::MicroSwitch:
-      return {400e-6, 200e-6};
-    case SwitchType::InductiveProximity:
-      return {150e-6, 80e-6};
-    case SwitchType::Optical:
-      return {30e-6, 20e-6};
-  }
-  return {};
+  const cia402::SwitchSettings s = cia402::SwitchSettings::of_type(type);
+  return {s.hysteresis_um * 1e-6, s.repeatability_um * 1e-6};
 }
 
 SwitchConfig SwitchConfig::of_type(SwitchType type) {
@@ -39,16 +18,6 @@ SwitchConfig SwitchConfig::of_type(SwitchType type) {
   c.type = type;
   c.characteristics = default_characteristics(type);
   return c;
-}
-
-std::string_view to_string(HomeInputWiring wiring) {
-  switch (wiring) {
-    case HomeInputWiring::SwitchOnly:
-      return "switch";
-    case HomeInputWiring::SwitchAndIndex:
-      return "switch_and_index";
-  }
-  return "unknown";
 }
 
 std::string_view to_string(Signal signal) {

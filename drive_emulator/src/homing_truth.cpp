@@ -5,67 +5,23 @@
 namespace emulator {
 namespace {
 
-// The first index leading edge strictly beyond `x` moving `direction` (model
-// counts): moving + a pulse begins at its lower end, moving - at its upper end.
-std::optional<double> first_index_edge_after(const IndexGeometry& z, double x, int direction) {
-  if (!z.present) {
-    return std::nullopt;
-  }
-  if (direction > 0) {
-    const double k = std::floor((x - z.first) / z.period) + 1.0;  // first + k P > x
-    return z.first + k * z.period;
-  }
-  const double k = std::ceil((x - z.first - z.width) / z.period) - 1.0;  // first + k P + w < x
-  return z.first + k * z.period + z.width;
+// The nominal geometry of the axis as the truth knows it (its switch models'
+// nominal edges and hysteresis, its index pulses), model counts: the input of
+// the one perfect-homing algorithm (cia402/homing_geometry.hpp).
+cia402::NominalSwitch nominal(const SwitchModel& sw) {
+  return cia402::NominalSwitch{sw.nominal_lower(), sw.nominal_upper(), sw.hysteresis()};
 }
 
-// The nominal threshold of `sw` the method crosses last, model counts: the
-// operate edge when entering, the release edge (the edge widened by the
-// hysteresis toward the inactive side) when leaving. Leaving moving Df goes
-// out through the edge facing Df; entering moving Df comes in through the
-// edge facing -Df.
-std::optional<double> nominal_threshold(const SwitchModel& sw, const HomingMethodInfo& m) {
-  const int df = m.final_direction;
-  const bool leaving = m.transition == FinalTransition::Leaving;
-  const int side = leaving ? df : -df;  // which edge: + upper, - lower
-  const double edge = side > 0 ? sw.nominal_upper() : sw.nominal_lower();
-  if (!std::isfinite(edge)) {
-    return std::nullopt;  // a half-range switch facing the other way
+cia402::HomingGeometry nominal_geometry(const Axis& axis) {
+  cia402::HomingGeometry g;
+  if (const SwitchModel* sw = axis.truth_home_switch()) g.home_switch = nominal(*sw);
+  if (const SwitchModel* sw = axis.truth_negative_limit()) g.negative_limit = nominal(*sw);
+  if (const SwitchModel* sw = axis.truth_positive_limit()) g.positive_limit = nominal(*sw);
+  if (const IndexGeometry z = axis.truth_index(); z.present) {
+    g.index = cia402::NominalIndex{z.first, z.period, z.width};
   }
-  return leaving ? edge + side * sw.hysteresis() : edge;
-}
-
-// With the home input wired as switch AND index, the input changes only at
-// index edges inside the switch: the edge nearest the nominal threshold `t`
-// of the pulse on the switch's side of it (leaving: behind, in -Df; entering:
-// ahead, in Df). A pulse ahead is entered at (moving +) / left at (moving -)
-// its lower end, a pulse behind at its upper end.
-std::optional<double> gated_edge(const IndexGeometry& z, double t, const HomingMethodInfo& m) {
-  if (!z.present) {
-    return std::nullopt;
-  }
-  const int df = m.final_direction;
-  const int inside = m.transition == FinalTransition::Leaving ? -df : df;
-  if (inside > 0) {
-    const double k = std::ceil((t - z.first) / z.period);  // first + k P >= t
-    return z.first + k * z.period;
-  }
-  const double k = std::floor((t - z.first - z.width) / z.period);  // first + k P + w <= t
-  return z.first + k * z.period + z.width;
-}
-
-const SwitchModel* reference_switch(const Axis& axis, HomingSignal signal) {
-  switch (signal) {
-    case HomingSignal::NegativeLimit:
-      return axis.truth_negative_limit();
-    case HomingSignal::PositiveLimit:
-      return axis.truth_positive_limit();
-    case HomingSignal::HomeSwitch:
-      return axis.truth_home_switch();
-    case HomingSignal::None:
-      break;
-  }
-  return nullptr;
+  g.home_input_and_index = axis.config().home_input == HomeInputWiring::SwitchAndIndex;
+  return g;
 }
 
 // The true position (encoder frame) of the edge E the homing latched.
@@ -123,7 +79,6 @@ std::optional<HomingReference> homing_reference(const Axis& axis, const HomeMeas
   const HomingMethodInfo& m = *info;
   const int df = m.final_direction;
   const double origin = axis.truth_origin();
-  const IndexGeometry z = axis.truth_index();
   const std::int64_t jump = axis.truth_count_jump();
 
   HomingReference r;
@@ -133,31 +88,15 @@ std::optional<HomingReference> homing_reference(const Axis& axis, const HomeMeas
     return r;
   }
 
-  std::optional<double> edge;  // the reference edge, model counts
-  if (m.family == HomingFamily::IndexOnly) {
-    if (!start) {
-      return std::nullopt;
-    }
-    edge = first_index_edge_after(z, *start + origin, df);
-  } else {
-    const SwitchModel* sw = reference_switch(axis, m.signal);
-    if (sw == nullptr) {
-      return std::nullopt;
-    }
-    const std::optional<double> threshold = nominal_threshold(*sw, m);
-    if (!threshold) {
-      return std::nullopt;
-    }
+  const std::optional<double> edge = cia402::nominal_home_edge(
+      nominal_geometry(axis), m, start ? std::optional<double>(*start + origin) : std::nullopt);
+  if (!edge) {
+    return std::nullopt;
+  }
+  if (m.family != HomingFamily::IndexOnly) {
     const bool gated =
         m.signal == HomingSignal::HomeSwitch && axis.config().home_input == HomeInputWiring::SwitchAndIndex;
-    edge = gated ? gated_edge(z, *threshold, m) : threshold;
-    if (edge && m.uses_index) {
-      edge = first_index_edge_after(z, *edge, df);
-    }
     r.edge = latched_edge(axis, measurement, m.signal, gated);
-  }
-  if (!edge || !std::isfinite(*edge)) {
-    return std::nullopt;
   }
   r.reference = count_entered(*edge, df) - origin;
   if (m.uses_index) {

@@ -8,6 +8,8 @@
 
 #include <fmt/format.h>
 
+#include "cia402/homing_geometry.hpp"
+
 namespace emulator {
 
 namespace {
@@ -18,165 +20,19 @@ constexpr double kRadPerDeg = std::numbers::pi / 180.0;
 constexpr double kMetresPerMicrometre = 1e-6;
 constexpr std::int64_t kU32Max = 0xFFFF'FFFF;
 
-// Default inward distance of a limit switch from its hard stop (output degrees),
-// at most an eighth of the travel so that a short axis keeps room for its home switch.
-constexpr double kLimitInsetDeg = 5.0;
-
-SwitchType switch_type_of(std::string_view name) {
-  if (name == to_string(SwitchType::InductiveProximity)) return SwitchType::InductiveProximity;
-  if (name == to_string(SwitchType::Optical)) return SwitchType::Optical;
-  return SwitchType::MicroSwitch;
+// The configuration's units (cia402/axis_physics.hpp) in the model's SI.
+SwitchConfig switch_config(const cia402::SwitchSettings& s) {
+  SwitchConfig c;
+  c.type = s.type;
+  c.characteristics.hysteresis_m = s.hysteresis_um * kMetresPerMicrometre;
+  c.characteristics.repeatability_m = s.repeatability_um * kMetresPerMicrometre;
+  c.normally_closed = s.normally_closed;
+  c.input_inverted = s.input_inverted;
+  return c;
 }
 
-// type, hysteresis_um, repeatability_um, normally_closed, input_inverted: the
-// keys every switch table shares. The imperfections default to the paper's
-// values for the technology (axis_config.hpp, default_characteristics).
-SwitchConfig read_switch(ConfigTable& t) {
-  const std::string type = t.choice("type", std::string(to_string(SwitchType::MicroSwitch)),
-                                    {to_string(SwitchType::MicroSwitch), to_string(SwitchType::InductiveProximity),
-                                     to_string(SwitchType::Optical)});
-  SwitchConfig s = SwitchConfig::of_type(switch_type_of(type));
-  // 10 mm of differential travel is far beyond any real switch: a typo guard.
-  s.characteristics.hysteresis_m =
-      t.number("hysteresis_um", s.characteristics.hysteresis_m / kMetresPerMicrometre, 0.0, 10'000.0) *
-      kMetresPerMicrometre;
-  s.characteristics.repeatability_m =
-      t.number("repeatability_um", s.characteristics.repeatability_m / kMetresPerMicrometre, 0.0, 10'000.0) *
-      kMetresPerMicrometre;
-  s.normally_closed = t.boolean("normally_closed", s.normally_closed);
-  s.input_inverted = t.boolean("input_inverted", s.input_inverted);
-  return s;
-}
-
-void read_encoder(ConfigTable& axis_table, AxisConfig& c) {
-  auto t = axis_table.table("encoder_model");
-  if (!t) return;
-  const double cpr = static_cast<double>(c.encoder.counts_per_revolution());
-  c.encoder.index_present = t->boolean("index", c.encoder.index_present);
-  const double angle = t->number("index_angle_deg", 0.0, 0.0, 360.0);
-  if (angle >= 360.0) t->fail("index_angle_deg", "360 is one turn too far; allowed: 0 to below 360 (motor degrees)");
-  c.encoder.index_angle_rad = angle * kRadPerDeg;
-  const double width = t->number("index_width_counts", c.encoder.index_width_counts, 0.0, cpr);
-  if (width <= 0.0 || width >= cpr) {
-    t->fail("index_width_counts",
-            fmt::format("{} is out of range; allowed: more than 0, less than {} (one motor revolution)", width, cpr));
-  }
-  c.encoder.index_width_counts = width;
-  t->finish();
-}
-
-void read_mechanics(ConfigTable& axis_table, const cia402::AxisSettings& s, AxisConfig& c) {
-  auto t = axis_table.table("mechanics");
-  if (!t) return;
-  c.initial_position_rad = t->number("initial_position_deg", 0.0, s.travel_min_deg, s.travel_max_deg) * kRadPerDeg;
-  c.lever_radius_m = t->number("lever_radius_mm", c.lever_radius_m * 1000.0, 0.1, 10'000.0) / 1000.0;
-  t->finish();
-}
-
-LimitSwitchConfig read_limit(std::optional<ConfigTable>& limits, std::string_view side, double fallback_deg,
-                             const cia402::AxisSettings& s) {
-  LimitSwitchConfig l;
-  l.position_rad = fallback_deg * kRadPerDeg;
-  if (!limits) return l;
-  auto t = limits->table(side);
-  if (!t) return l;
-  l.present = t->boolean("present", true);
-  l.position_rad = t->number("position_deg", fallback_deg, s.travel_min_deg, s.travel_max_deg) * kRadPerDeg;
-  l.sw = read_switch(*t);
-  t->finish();
-  return l;
-}
-
-void read_limits(ConfigTable& axis_table, const cia402::AxisSettings& s, AxisConfig& c) {
-  auto limits = axis_table.table("limits");
-  const double inset = std::min(kLimitInsetDeg, (s.travel_max_deg - s.travel_min_deg) / 8.0);
-  c.negative_limit = read_limit(limits, "negative", s.travel_min_deg + inset, s);
-  c.positive_limit = read_limit(limits, "positive", s.travel_max_deg - inset, s);
-  if (limits) {
-    if (c.negative_limit.present && c.positive_limit.present &&
-        c.negative_limit.position_rad >= c.positive_limit.position_rad) {
-      auto positive = limits->table("positive");
-      (positive ? *positive : *limits)
-          .fail(positive ? "position_deg" : "positive",
-                fmt::format("the positive limit switch must lie above the negative one ({} deg)",
-                            c.negative_limit.position_rad / kRadPerDeg));
-    }
-    limits->finish();
-  }
-}
-
-void read_home_switch(ConfigTable& axis_table, const cia402::AxisSettings& s, AxisConfig& c) {
-  // Without the table the defaults still depend on the rest of the axis, so
-  // read an empty one.
-  static const toml::table kEmpty;
-  auto t = axis_table.table("home_switch");
-  ConfigTable table = t ? *t : ConfigTable(kEmpty, axis_table.file(), axis_table.path() + ".home_switch");
-  HomeSwitchConfig& h = c.home;
-  const HomeSwitchGeometry fallback_geometry =
-      geometry_of_method(s.homing.method).value_or(HomeSwitchGeometry::Positive);
-
-  h.present = table.boolean("present", true);
-  h.sw = read_switch(table);
-  const std::string geometry =
-      table.choice("geometry", std::string(to_string(fallback_geometry)),
-                   {to_string(HomeSwitchGeometry::Positive), to_string(HomeSwitchGeometry::Negative),
-                    to_string(HomeSwitchGeometry::Cam)});
-  // choice() admitted only the three names.
-  h.geometry = cia402::parse_home_switch_geometry(geometry).value_or(fallback_geometry);
-
-  // Default edges: the switch *releases* mid-way between two index pulses
-  // (docs/HOMING.md "Where the index lies": the optimum d = P/2 for the paper's motion, which
-  // homes on the release), i.e. the operating edge sits half an index
-  // spacing plus the hysteresis away from an index pulse.
-  const double spacing_deg = 360.0 / s.gear_ratio;
-  const double index_deg = std::fmod(c.encoder.index_angle_rad / kRadPerDeg / s.gear_ratio, spacing_deg);
-  const double hysteresis_deg = c.travel_to_rad(h.sw.characteristics.hysteresis_m) / kRadPerDeg;
-  const double away = spacing_deg / 2.0 + hysteresis_deg;
-
-  const double lo = c.negative_limit.present ? c.negative_limit.position_rad / kRadPerDeg : s.travel_min_deg;
-  const double hi = c.positive_limit.present ? c.positive_limit.position_rad / kRadPerDeg : s.travel_max_deg;
-  const auto inside = [&](std::string_view key, double value) {
-    if (value <= lo || value >= hi) {
-      table.fail(key, fmt::format("{} deg is out of range; allowed: between the limit switches / travel ends, "
-                                  "more than {} and less than {} deg",
-                                  value, lo, hi));
-    }
-    return value * kRadPerDeg;
-  };
-  const auto refuse = [&](std::string_view key, std::string_view applies_to) {
-    if (table.contains(key)) {
-      table.fail(key, fmt::format("applies to a {} home switch only; this one's geometry is \"{}\"", applies_to,
-                                  geometry));
-    }
-  };
-
-  if (h.geometry == HomeSwitchGeometry::Cam) {
-    refuse("edge_deg", "positive or negative");
-    table.ignore("edge_deg");
-    h.lower_rad = inside("lower_deg", table.number("lower_deg", index_deg - away, s.travel_min_deg, s.travel_max_deg));
-    h.upper_rad = inside("upper_deg", table.number("upper_deg", index_deg + away, s.travel_min_deg, s.travel_max_deg));
-    if (h.lower_rad >= h.upper_rad) {
-      table.fail("upper_deg", fmt::format("the cam's upper edge U must lie above its lower edge L ({} deg)",
-                                          h.lower_rad / kRadPerDeg));
-    }
-  } else {
-    refuse("lower_deg", "cam");
-    refuse("upper_deg", "cam");
-    table.ignore("lower_deg");
-    table.ignore("upper_deg");
-    const double fallback = h.geometry == HomeSwitchGeometry::Positive ? index_deg + away : index_deg - away;
-    h.edge_rad = inside("edge_deg", table.number("edge_deg", fallback, s.travel_min_deg, s.travel_max_deg));
-  }
-
-  const std::string wiring =
-      table.choice("wiring", std::string(to_string(HomeInputWiring::SwitchOnly)),
-                   {to_string(HomeInputWiring::SwitchOnly), to_string(HomeInputWiring::SwitchAndIndex)});
-  c.home_input = wiring == to_string(HomeInputWiring::SwitchAndIndex) ? HomeInputWiring::SwitchAndIndex
-                                                                      : HomeInputWiring::SwitchOnly;
-  if (c.home_input == HomeInputWiring::SwitchAndIndex && !c.encoder.index_present) {
-    table.fail("wiring", "\"switch_and_index\" needs the encoder's index pulse; [axis.encoder_model] index is false");
-  }
-  table.finish();
+LimitSwitchConfig limit_config(const cia402::LimitSwitchSettings& l) {
+  return LimitSwitchConfig{l.present, l.position_deg * kRadPerDeg, switch_config(l.sw)};
 }
 
 std::vector<std::int8_t> read_methods(ConfigTable& t, std::string_view key) {
@@ -255,17 +111,26 @@ const DriveSetup* RobotSetup::drive_for(std::uint8_t node) const {
 }
 
 AxisConfig load_axis_physics(ConfigTable& axis_table, const cia402::AxisSettings& settings) {
+  const cia402::AxisPhysics& p = settings.physics;
   AxisConfig c;
   c.encoder.lines_per_revolution = settings.encoder_lines;
   c.gear_ratio = settings.gear_ratio;
   c.hard_stop_negative_rad = settings.travel_min_deg * kRadPerDeg;
   c.hard_stop_positive_rad = settings.travel_max_deg * kRadPerDeg;
-  // Order matters: the home switch's defaults depend on the index angle, the
-  // lever radius and the limit positions.
-  read_encoder(axis_table, c);
-  read_mechanics(axis_table, settings, c);
-  read_limits(axis_table, settings, c);
-  read_home_switch(axis_table, settings, c);
+  c.encoder.index_present = p.encoder.index;
+  c.encoder.index_angle_rad = p.encoder.index_angle_deg * kRadPerDeg;
+  c.encoder.index_width_counts = p.encoder.index_width_counts;
+  c.initial_position_rad = p.mechanics.initial_position_deg * kRadPerDeg;
+  c.lever_radius_m = p.mechanics.lever_radius_mm / 1000.0;
+  c.negative_limit = limit_config(p.negative_limit);
+  c.positive_limit = limit_config(p.positive_limit);
+  c.home.present = p.home_switch.present;
+  c.home.geometry = p.home_switch.geometry;
+  c.home.edge_rad = p.home_switch.edge_deg * kRadPerDeg;
+  c.home.lower_rad = p.home_switch.lower_deg * kRadPerDeg;
+  c.home.upper_rad = p.home_switch.upper_deg * kRadPerDeg;
+  c.home.sw = switch_config(p.home_switch.sw);
+  c.home_input = p.home_switch.wiring;
   if (const std::string problem = validate(c); !problem.empty()) axis_table.fail("mechanics", problem);
   return c;
 }
@@ -283,7 +148,7 @@ DeviceConfig load_device_config(ConfigTable& axis_table, const cia402::AxisSetti
   d.homing_switch_speed = settings.homing.switch_search_speed;
   d.homing_zero_speed = settings.homing.zero_search_speed;
   d.homing_acceleration = settings.homing.acceleration;
-  d.home_offset = settings.homing.home_offset;
+  d.home_offset = cia402::home_offset_for(settings, settings.homing.method);
   if (auto t = axis_table.table("firmware")) {
     read_firmware(*t, d);
     t->finish();
@@ -302,6 +167,7 @@ DriveSetup default_drive_setup(std::uint8_t node) {
   cia402::AxisSettings settings;
   settings.node = node;
   settings.name = fmt::format("axis{}", node);
+  settings.physics = cia402::default_axis_physics(settings);
   static const toml::table kEmpty;
   ConfigTable table(kEmpty, "(built-in defaults)", fmt::format("axis(node {})", node));
   return load_drive_setup(table, settings);

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 
+#include "cia402/homing_geometry.hpp"
 #include "cia402/objects.hpp"
 #include "master_runs.hpp"
 
@@ -244,7 +245,7 @@ std::vector<Step> Master::BringUpRun::configuration(std::uint8_t node, NodeBring
   steps.push_back(write_u32(od402::k6099_homing_speeds,
                             od402::k6099_sub2_speed_during_search_for_zero, h.zero_search_speed));
   steps.push_back(write_u32(od402::k609a_homing_acceleration, 0, h.acceleration));
-  steps.emplace_back([&m, node, offset = h.home_offset](FailureDone next) {
+  steps.emplace_back([&m, node, offset = cia402::home_offset_for(*m.axis(node), h.method)](FailureDone next) {
     m.write_value<std::int32_t>(node, od402::k607c_home_offset, 0, offset, next);
   });
   return steps;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "cia402/homing_geometry.hpp"
 #include "cia402/objects.hpp"
 #include "cia402/touch_probe_bits.hpp"
 #include "master/drive_errors.hpp"
@@ -141,17 +142,38 @@ void Master::HomingRun::wait_standstill() {
   });
 }
 
+// 0x607C first (CiA 402 homing mode: the home position is the position found
+// plus the home offset), so that the home reads what a perfect homing of this
+// method would find (cia402/homing_geometry.hpp), then 0x6098. 0x607C is
+// written only when the master's last write to it (NodeState::home_offset)
+// was another value.
 void Master::HomingRun::write_method() {
   if (check_halt())
     return;
   auto self = shared_from_this();
-  m_.write_homing_method(request_.node, report_.method, [self](const Failure& f) {
-    if (self->detached_)
-      return;
-    if (f)
-      return self->fail(f);
-    self->enable();
-  });
+  const auto write = [self] {
+    self->m_.write_homing_method(self->request_.node, self->report_.method, [self](const Failure& f) {
+      if (self->detached_)
+        return;
+      if (f)
+        return self->fail(f);
+      self->enable();
+    });
+  };
+  if (request_.keep_home_offset)
+    return write();
+  const std::int32_t offset =
+      request_.home_offset.value_or(cia402::home_offset_for(*axis_, report_.method));
+  if (m_.node_state(request_.node).home_offset == offset)
+    return write();  // the drive holds it already (bring-up wrote the configured method's)
+  m_.write_value<std::int32_t>(request_.node, od402::k607c_home_offset, 0, offset,
+                               [self, write](const Failure& f) {
+                                 if (self->detached_)
+                                   return;
+                                 if (f)
+                                   return self->fail(f);
+                                 write();
+                               });
 }
 
 // The one place the master writes 0x6098: the drive refuses a method it does

@@ -77,6 +77,7 @@ Master::Master(canopen::Executor& executor, canopen::Bus& bus, cia402::RobotSett
   nmt_.on_boot_up([this](const canopen::BootUpEvent& e) {
     logger_->info("{}: boot-up (#{})", axis_label(e.node), e.count);
     node_state(e.node).controlword.reset();
+    node_state(e.node).home_offset.reset();  // the drive's stored value again
     auto runs = bring_ups_;
     for (auto& run : runs)
       run->on_boot_up(e.node);
@@ -535,6 +536,22 @@ void Master::sdo_read(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
 
 void Master::sdo_write(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
                        std::vector<std::uint8_t> data, canopen::SdoClient::Callback done) {
+  if (index == cia402::od::k607c_home_offset) {
+    // What HomingRun knows of 0x607C (NodeState::home_offset) follows raw writes too.
+    std::optional<std::int32_t> value;
+    if (data.size() == 4) {
+      value = static_cast<std::int32_t>(static_cast<std::uint32_t>(data[0]) | static_cast<std::uint32_t>(data[1]) << 8 |
+                                        static_cast<std::uint32_t>(data[2]) << 16 |
+                                        static_cast<std::uint32_t>(data[3]) << 24);
+    }
+    node_state(node).home_offset.reset();
+    done = [this, node, value, done = std::move(done)](const canopen::SdoResult& r) {
+      if (r && value)
+        node_state(node).home_offset = value;
+      if (done)
+        done(r);
+    };
+  }
   sdo(node).download(executor_.now(), driver_.sink(), index, sub, data, std::move(done));
   driver_.poke();
 }

@@ -7,8 +7,10 @@
 #include <array>
 #include <memory>
 #include <set>
+#include <type_traits>
 
 #include "canopen/od_types.hpp"
+#include "cia402/objects.hpp"
 #include "master/master.hpp"
 
 namespace master {
@@ -17,6 +19,9 @@ struct Master::NodeState {
   std::uint8_t node = 0;
   std::unique_ptr<canopen::SdoClient> sdo;
   std::optional<std::uint16_t> controlword;  ///< the last one written
+  /// 0x607C as the master last wrote it (confirmed), until the node boots
+  /// up again: HomingRun writes 0x607C only when its offset differs.
+  std::optional<std::int32_t> home_offset;
   std::optional<canopen::EmcyMessage> last_emcy;
 };
 
@@ -51,7 +56,13 @@ void Master::write_value(std::uint8_t node, std::uint16_t index, std::uint8_t su
                          FailureDone done) {
   sdo(node).download_value(
       executor_.now(), driver_.sink(), index, sub, value,
-      [this, index, sub, value, done = std::move(done)](const canopen::SdoResult& r) {
+      [this, node, index, sub, value, done = std::move(done)](const canopen::SdoResult& r) {
+        if (index == cia402::od::k607c_home_offset) {
+          if constexpr (std::is_same_v<T, std::int32_t>)
+            node_state(node).home_offset = r ? std::optional<std::int32_t>(value) : std::nullopt;
+          else
+            node_state(node).home_offset.reset();
+        }
         if (!r) {
           done(sdo_failure(r, fmt::format("writing {} to 0x{:04X}:{:02X}", value, index, sub)));
           return;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 
+#include "cia402/homing_geometry.hpp"
 #include "cia402/objects.hpp"
 #include "cia402/touch_probe_bits.hpp"
 #include "master_runs.hpp"
@@ -74,7 +75,6 @@ Master::ProbeHomingRun::ProbeHomingRun(Master& master, ProbeHomeRequest request,
   search_speed_ = request_.search_velocity.value_or(h.switch_search_speed);
   creep_speed_ = request_.creep_velocity.value_or(h.zero_search_speed);
   acceleration_ = request_.acceleration.value_or(h.acceleration);
-  home_offset_ = request_.home_offset.value_or(h.home_offset);
   period_ = axis_->counts_per_motor_revolution();
   // The timeout of the drive method that takes the same path (3 or 4 ...), else of method 3.
   std::int8_t equivalent = 3;
@@ -87,6 +87,8 @@ Master::ProbeHomingRun::ProbeHomingRun(Master& master, ProbeHomeRequest request,
     }
   }
   report_.timeout = request_.timeout.value_or(homing_timeout(*axis_, equivalent));
+  // It homes where that method does, on the index: the same home offset.
+  home_offset_ = request_.home_offset.value_or(cia402::home_offset_for(*axis_, equivalent));
   // Seen moving `direction`, the near edge faces -direction, the far one +direction;
   // crossing it moving toward the outside is leaving (active -> inactive).
   const int facing = request_.switch_rising_edge ? -request_.direction : request_.direction;
@@ -366,7 +368,7 @@ void Master::ProbeHomingRun::restore() {
   auto self = shared_from_this();
   const auto& h = axis_->homing;
   write<std::uint16_t>(od402::k6040_controlword, 0, kEnableOperation, [self, h] {
-    self->write<std::int32_t>(od402::k607c_home_offset, 0, h.home_offset, [self, h] {
+    self->write<std::int32_t>(od402::k607c_home_offset, 0, cia402::home_offset_for(*self->axis_, h.method), [self, h] {
       self->write<std::int8_t>(od402::k6098_homing_method, 0, h.method, [self] {
         self->write_probe(0, [self] {
           self->read<std::int32_t>(

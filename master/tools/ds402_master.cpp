@@ -3,14 +3,14 @@
 //   ds402-master [--bus URI] [--config FILE] [--json] [--log-level L] COMMAND
 //     scan [--nodes SET] [--timeout MS]      which nodes answer (0x1000, 0x1018, 0x1008)
 //     status                                 CiA 402 state, mode, position, error of each axis
-//     home AXIS | --node N [--method M] [--timeout S] [--touch-probe [--direction D]]
-//     home-all [--order ORDER] [--method M] [--touch-probe]  the paper's F8
+//     home AXIS | --node N [--method M] [--timeout S] [--touch-probe [--direction D]] [--trace FILE]
+//     home-all [--order ORDER] [--method M] [--touch-probe] [--trace FILE]  the paper's F8
 //     positions                              from the TPDOs, no SDO
 //     sdo read NODE INDEX[:SUB] [--type T]
 //     sdo write NODE INDEX[:SUB] VALUE [--type T]
 //     nmt start|stop|preop|reset|reset-comm NODE|all
 //     accuracy [--reference POINT]           homing error (truth) -> tool error along the trajectory
-//     trajectory [--home] [--points LIST] [--repeat N] [--mode pp|csp] [--csv F] [--plot F.png]
+//     trajectory [--home [--method M | --switch-only]] [--points LIST] [--repeat N] [--mode pp|csp] [--csv F] [--plot F.png]
 //
 // Exit codes (kExit* below): 0 success, 2 bad arguments or configuration,
 // 3 bus error, 4 missing node, 5 homing failed, 6 device error (SDO abort,
@@ -56,6 +56,7 @@
 #include "master/drive_errors.hpp"
 #include "master/homing_plan.hpp"
 #include "master/master.hpp"
+#include "master/homing_trace.hpp"
 #include "master/trajectory.hpp"
 #include "plcopen_command.hpp"
 #include "progress_display.hpp"
@@ -101,6 +102,7 @@ struct Context {
   cia402::RobotSettings robot;
   std::string bus_uri;
   std::shared_ptr<spdlog::logger> logger;
+  std::string trace;  ///< home / home-all --trace FILE (master/homing_trace.hpp)
 };
 
 void print_error(const std::string& message) {
@@ -648,9 +650,22 @@ template <class Report, class Start>
 std::optional<Report> run_homing(const Context& c, Session& s,
                                  const std::vector<std::uint8_t>& nodes, Start start) {
   std::optional<Report> report;
+  std::optional<master::HomingTraceRecorder> trace;
+  if (!c.trace.empty())
+    trace.emplace(*s.master, nodes);
   {
     LiveDisplay display(c, s, nodes);
     report = s.run<Report>(start);
+  }
+  if (trace && report) {
+    const auto t = s.run<master::HomingTrace>([&](auto done) { trace->finish(done); });
+    if (t) {
+      if (const auto error = master::write_homing_trace(*t, c.trace))
+        print_error(*error);
+      else if (!c.json)
+        put(fmt::format("trace: {} ({} samples), {}", c.trace, t->samples.size(),
+                        master::homing_trace_png_path(c.trace)));
+    }
   }
   if (!report) {
     for (const auto n : nodes)
@@ -1322,6 +1337,8 @@ int cmd_accuracy(const Context& c, const std::string& reference) {
 struct TrajectoryArgs {
   bool home = false;
   bool touch_probe = false;
+  std::optional<int> method;
+  bool switch_only = false;
   std::string points;
   int repeat = 1;
   std::string mode = "pp";
@@ -1329,7 +1346,21 @@ struct TrajectoryArgs {
   std::string plot;
 };
 
-int cmd_trajectory(const Context& c, const TrajectoryArgs& a) {
+int cmd_trajectory(const Context& configured, const TrajectoryArgs& a) {
+  Context c = configured;
+  if ((a.method || a.switch_only) && !a.home) {
+    print_error("--method / --switch-only say how to home: add --home");
+    return kExitBadArguments;
+  }
+  if ((a.method || a.switch_only) && a.touch_probe) {
+    print_error("--touch-probe homes on the index of each axis's configured method: leave out "
+                "--method / --switch-only");
+    return kExitBadArguments;
+  }
+  if (const auto error = ds402_master::choose_homing_methods(c.robot, a.method, a.switch_only)) {
+    print_error(*error);
+    return kExitBadArguments;
+  }
   master::TrajectoryOptions options;
   try {
     if (!a.points.empty())
@@ -1485,6 +1516,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 127));
   home->add_option("--method", home_method, "homing method (0x6098) instead of the configured one")
       ->check(CLI::Range(-128, 127));
+  const CLI::Validator trace_file(
+      [](std::string& file) { return master::homing_trace_path_problem(file); }, "FILE");
+  home->add_option("--trace", c.trace,
+                   "record the homing from the bus: FILE (CSV, one row per TPDO) and FILE's .png")
+      ->check(trace_file);
   home->add_option("--timeout", home_timeout,
                    "homing time-out, s (default: from travel and homing speeds)")
       ->check(CLI::Range(0.001, 86400.0));
@@ -1535,6 +1571,9 @@ int main(int argc, char** argv) {
       "else all together)");
   home_all->add_option("--method", all_method, "homing method for every axis")
       ->check(CLI::Range(-128, 127));
+  home_all->add_option("--trace", c.trace,
+                       "record the homing from the bus: FILE (CSV, one row per TPDO) and FILE's .png")
+      ->check(trace_file);
   bool all_touch_probe = false;
   home_all->add_flag("--touch-probe", all_touch_probe,
                      "home each axis by touch probe, where its configured method (3-14) homes");
@@ -1582,6 +1621,11 @@ int main(int argc, char** argv) {
   TrajectoryArgs traj;
   trajectory->add_flag("--home", traj.home, "home-all first (and before each --repeat)");
   trajectory->add_flag("--touch-probe", traj.touch_probe, "with --home: home by touch probe");
+  trajectory->add_option("--method", traj.method,
+                         "with --home: homing method (0x6098) for every axis, 0x607C its nominal home");
+  trajectory->add_flag("--switch-only", traj.switch_only,
+                       "with --home: each axis's configured method without the index step "
+                       "(3 -> 19, 5 -> 21), 0x607C the switch's nominal edge");
   trajectory->add_option("--points", traj.points,
                          "points in order, names and ranges, e.g. HOME,P1-P5 (default HOME..P10)");
   trajectory->add_option("--repeat", traj.repeat, "runs, each re-homed (with --home)");

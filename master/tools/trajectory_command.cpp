@@ -9,6 +9,8 @@
 #include <fstream>
 #include <map>
 
+#include "cia402/homing_method.hpp"
+#include "master/gnuplot.hpp"
 #include "kinematics/types.hpp"
 
 namespace ds402_master {
@@ -34,6 +36,30 @@ double plotted_mm(const TrajectoryReport& r, const TrajectoryPointReport& p) {
 }
 
 }  // namespace
+
+std::optional<std::string> choose_homing_methods(cia402::RobotSettings& robot, std::optional<int> method,
+                                                 bool switch_only) {
+  if (method && switch_only)
+    return std::string("--method and --switch-only both say how to home: give one");
+  if (method) {
+    if (!cia402::is_standard_homing_method(*method))
+      return fmt::format("--method {} is not a CiA 402 homing method; use {}", *method,
+                         cia402::homing_method_ranges());
+    for (auto& a : robot.axes)
+      a.homing.method = static_cast<std::int8_t>(*method);
+  }
+  if (switch_only) {
+    for (auto& a : robot.axes) {
+      const auto m = cia402::switch_only_method(a.homing.method);
+      if (!m)
+        return fmt::format("--switch-only: axis {} is configured with method {}, which homes on no "
+                           "switch; configure a switch method (1-14 or 17-30) or give --method",
+                           a.name, a.homing.method);
+      a.homing.method = *m;
+    }
+  }
+  return std::nullopt;
+}
 
 std::vector<std::string> trajectory_table(const TrajectoryReport& r, int repeat, int repeats) {
   std::vector<std::string> out;
@@ -243,13 +269,12 @@ std::optional<std::string> write_trajectory_plot(const std::vector<TrajectoryRep
     return std::string("no run to plot");
   const bool truth = std::all_of(runs.begin(), runs.end(),
                                  [](const TrajectoryReport& r) { return r.truth_available; });
-  // A fixed command; the file names go into the script, quoted for gnuplot.
-  if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {  // NOLINT(cert-env33-c)
+  if (!master::gnuplot_available()) {
     return fmt::format("--plot {}: gnuplot not found; install gnuplot-nox "
                        "(cmake/install-deps.sh does) or leave out --plot",
                        png_path);
   }
-  if (png_path.find('\'') != std::string::npos)
+  if (!master::gnuplot_quoted(png_path))
     return fmt::format("--plot {}: the file name must not contain a quote", png_path);
   const std::filesystem::path script = std::filesystem::path(png_path + ".gp");
   {
@@ -282,10 +307,8 @@ std::optional<std::string> write_trajectory_plot(const std::vector<TrajectoryRep
          << k + 1 << " (" << master::to_string(runs[k].mode) << ")'";
     gp << "\n";
   }
-  const std::string command = fmt::format("gnuplot '{}'", script.string());
-  if (std::system(command.c_str()) != 0)  // NOLINT(cert-env33-c): our own script
-    return fmt::format("--plot: gnuplot failed on {}; run `{}` to see why", script.string(),
-                       command);
+  if (const auto error = master::run_gnuplot(script))
+    return "--plot: " + *error;
   return std::nullopt;
 }
 

@@ -22,6 +22,14 @@
 
 namespace ds402_master {
 
+/// How `trajectory --home` homes: `method` for every axis, or with
+/// `switch_only` each axis's configured method without its index step
+/// (cia402::switch_only_method: 3 -> 19, 5 -> 21). Changes the axes' methods in
+/// `robot`, so that bring-up writes them with their home offsets
+/// (cia402::home_offset_for). Returns what is wrong with the choice, or nullopt.
+std::optional<std::string> choose_homing_methods(cia402::RobotSettings& robot, std::optional<int> method,
+                                                 bool switch_only);
+
 /// One table line per string (no trailing newline), `repeat` 1-based.
 std::vector<std::string> trajectory_table(const master::TrajectoryReport& report, int repeat,
                                           int repeats);

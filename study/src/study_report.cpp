@@ -2,13 +2,14 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include "kinematics/forward.hpp"
+#include "master/gnuplot.hpp"
 #include "kinematics/trajectory.hpp"
 
 namespace study {
@@ -59,10 +60,6 @@ int axis_direction(const StudyResult& result, const Summary& s, std::size_t i) {
       return c.axes[i].final_direction;
   }
   return 0;
-}
-
-bool gnuplot_on_path() {
-  return std::system("command -v gnuplot >/dev/null 2>&1") == 0;  // NOLINT: a fixed command
 }
 
 }  // namespace
@@ -398,14 +395,8 @@ std::string write_plots(const std::filesystem::path& dir, const StudyResult& res
           "'hazard.dat' using 1:3 with lines dashtype 2 title 'master warned (index_distance)'\n";
   }
   gp.close();
-  if (!gnuplot_on_path()) {
-    return fmt::format("gnuplot not found: wrote {}; install gnuplot-nox (cmake/install-deps.sh) and run "
-                       "'cd {} && gnuplot plots.gp'",
-                       (dir / "plots.gp").string(), dir.string());
-  }
-  const std::string command = fmt::format("cd '{}' && gnuplot plots.gp", dir.string());
-  if (std::system(command.c_str()) != 0)  // NOLINT: our own folder name
-    return fmt::format("gnuplot failed on {}; run '{}' to see why", (dir / "plots.gp").string(), command);
+  if (const auto error = master::run_gnuplot("plots.gp", dir))
+    return *error;
   return fmt::format("plots: {}/error_<strategy>.png{} (gnuplot)", dir.string(), hazard ? ", hazard.png" : "");
 }
 

@@ -32,7 +32,9 @@ node = 1
 method = 5
 speed_switch = 40000
 home_offset = -100
-[axis.home_switch]  # physics: the emulator's
+[axis.home_switch]  # physics: read into AxisSettings::physics (cia402/axis_physics.hpp)
+edge_deg = -3.0
+[axis.firmware]     # the emulator's alone: skipped here
 anything = true
 
 [[axis]]
@@ -46,6 +48,9 @@ gear_ratio = 50
   CHECK(robot.axes[0].homing.method == 5);
   CHECK(robot.axes[0].homing.switch_search_speed == 40000);
   CHECK(robot.axes[0].homing.home_offset == -100);
+  CHECK(robot.axes[0].physics.home_switch.geometry == cia402::HomeSwitchGeometry::Negative);  // method 5's
+  CHECK(robot.axes[0].physics.home_switch.edge_deg == -3.0);
+  CHECK_FALSE(robot.axes[1].homing.home_offset);  // absent: the method's nominal home
   CHECK(robot.axes[1].name == "shoulder");
   // 16000 counts per motor revolution x 100 / 360 degrees.
   CHECK(robot.axes[0].counts_per_output_degree() == Approx(16000.0 * 100.0 / 360.0));

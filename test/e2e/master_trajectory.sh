@@ -69,13 +69,16 @@ json_true '.truth_available == true and .quantity == "homing error propagation"'
 json_true '[.joints[] | select(.homing_error_counts != null)] | length == 5' "$work/accuracy.json"
 
 # ---- switch only (methods 19/21): the switch's spread --------------------------------
-sed -e 's/^method = 3\b/method = 19/' -e 's/^method = 5\b/method = 21/' "$config" > "$work/switch_only.toml"
-grep -q '^method = 19' "$work/switch_only.toml" || fail "could not make the switch-only configuration"
-timeout 150 "$master" --bus ipc:traj --config "$work/switch_only.toml" --json trajectory --home \
+# --switch-only homes each axis with its method without the index (3 -> 19, 5 -> 21)
+# and the master writes 0x607C = the switch's nominal release edge (+-1.8 deg).
+timeout 150 "$master" --bus ipc:traj --config "$config" --json trajectory --home --switch-only \
   --points HOME,P5,P10 > "$work/switch.json" 2> "$work/switch.err" || fail "switch-only trajectory failed"
 json_true '.runs[0].truth_available == true and (.runs[0].points | length) == 3' "$work/switch.json"
-# Its homing error is the switch's repeatability, not a count or two.
+# Its homing error is the switch's repeatability, not a count or two ...
 json_true '[.runs[0].homing_error[] | .homing_error_counts | fabs] | max > 2' "$work/switch.json"
+# ... and the tool shows that spread (the micro switch's 200 um at the lever: up to ~3 mm at the
+# tool), not the 23-31 mm of the switch edges' 1.8 deg that 0x607C = 0 left.
+json_true '.runs[0].worst_error_mm < 5' "$work/switch.json"
 
 # ---- not homed: exit 2, and the message names --home --------------------------------
 m nmt reset all > /dev/null 2>&1 || fail "nmt reset all failed"

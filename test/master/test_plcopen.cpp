@@ -8,6 +8,7 @@
 #include <memory>
 #include <numbers>
 
+#include "cia402/homing_geometry.hpp"
 #include "master/plcopen/admin.hpp"
 #include "master/plcopen/homing.hpp"
 #include "master_rig.hpp"
@@ -100,7 +101,13 @@ struct PlcRig {
 /// The home the drive's own method gives.
 double cia402_zero(std::uint8_t node, std::int8_t method, const std::function<void(emulator::RobotSetup&)>& tweak) {
   PlcRig r(node, tweak);
-  const auto report = r.rig.home({node, method, std::nullopt});
+  // With the PLCopen blocks' default SetPosition: the configured method's 0x607C.
+  master::HomeRequest request;
+  request.node = node;
+  request.method = method;
+  const auto& axis = r.rig.setup.settings.axes[node - 1];
+  request.home_offset = cia402::home_offset_for(axis, axis.homing.method);
+  const auto report = r.rig.home(request);
   INFO(report.summary());
   REQUIRE(report.complete);
   return r.true_zero();

@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 #include <cstdlib>
 
+#include "cia402/homing_geometry.hpp"
 #include "master/homing_plan.hpp"
 #include "master_rig.hpp"
 
@@ -113,7 +114,8 @@ TEST_CASE("touch-probe homing: the same home as the drive's switch + index metho
   // The report is what the drive holds; 0x607C and 0x6098 are the configuration's again.
   auto& od = rig.robot->drive(1).dictionary();
   CHECK(r.position_counts == od.get<std::int32_t>(0x6064, 0));
-  CHECK(od.get<std::int32_t>(0x607C, 0) == rig.setup.settings.axes[0].homing.home_offset);
+  const auto& axis = rig.setup.settings.axes[0];
+  CHECK(od.get<std::int32_t>(0x607C, 0) == cia402::home_offset_for(axis, axis.homing.method));
   CHECK(od.get<std::int8_t>(0x6098, 0) == rig.setup.settings.axes[0].homing.method);
   CHECK(od.get<std::uint16_t>(0x60B8, 0) == 0);
   REQUIRE(r.index_distance);

@@ -7,7 +7,9 @@
 
 #include <cmath>
 
+#include "cia402/homing_geometry.hpp"
 #include "kinematics/forward.hpp"
+#include "kinematics/jacobian.hpp"
 #include "kinematics/trajectory.hpp"
 #include "master/trajectory.hpp"
 #include "master_rig.hpp"
@@ -101,6 +103,70 @@ TEST_CASE("trajectory in profile position: HOME..P10, true tool points from the 
   // Switch + index homing (the configuration's methods 3/5): the error is the
   // homing error's (an encoder count or two) plus the positioning.
   CHECK(r.worst_error_mm() <= 0.004 + r.worst_positioning_mm());
+  CHECK(r.worst_error_mm() <= 0.004 + r.worst_tolerance_mm());  // the issue's bound + the reported tolerance
+}
+
+TEST_CASE("trajectory after switch-only homing (19 / 21): the switch's spread, not the edge's offset",
+          "[trajectory][402][homing]") {
+  // The master homes every axis with its method's switch-only form and writes
+  // 0x607C = the nominal release edge (cia402::home_offset_for): 7998 counts
+  // for 19 (positive switch, released moving -), -7999 for 21.
+  RigOptions o;
+  o.tweak_master = [](cia402::RobotSettings& s) {
+    for (auto& a : s.axes)
+      a.homing.method = *cia402::switch_only_method(a.homing.method);
+  };
+  Rig rig(o);
+  REQUIRE(!rig.bring_up().failure);
+  const auto h = rig.home_all({{1, 2, 3, 4, 5}});
+  INFO(h.failure.text());
+  REQUIRE(h.complete());
+  for (const auto& a : h.axes) {
+    INFO("axis " << a.axis);
+    CHECK(a.method == (a.node == 2 || a.node == 3 ? 21 : 19));
+    CHECK(a.home_offset_counts == (a.method == 19 ? 7998 : -7999));
+  }
+  const auto r = run(rig, {});
+  INFO(r.failure.text());
+  REQUIRE(r.complete());
+  // Includes: 0x4000:4 (against the perfect homing's frame, which holds the
+  // master's 0x607C) agrees with believed - true against the axis zero within
+  // a count: the truth's reference and the master's offset are one edge.
+  check_points(rig, r, 11);
+
+  // What the switch allows: each axis homes within its repeatability band
+  // (200 um at the 50 mm lever = 4 mrad) of the nominal edge, plus the latch's
+  // count; at each point the tool moves by at most sum_i |J_i| e_i for joint
+  // errors e_i (1 % for the Jacobian's change over 4 mrad), plus the
+  // positioning tolerance the run reports.
+  const auto robot = kinematics::paper_robot();
+  const double mm = r.millimetres_per_unit();
+  double worst_bound_mm = 0.0;
+  for (const auto& p : r.points) {
+    INFO(p.name);
+    const auto table = kinematics::find_trajectory_point(p.name);
+    REQUIRE(table);
+    const kinematics::PositionJacobian j = kinematics::position_jacobian(robot.geometry, table->joints);
+    double bound = 0.0;
+    for (std::size_t i = 0; i < p.axes.size(); ++i) {
+      const auto& drive = rig.setup.drives[i].axis;
+      const double counts_per_rad = drive.counts_per_output_rad();
+      const double e_max =
+          drive.travel_to_rad(drive.home.sw.characteristics.repeatability_m) + 1.0 / counts_per_rad;
+      REQUIRE(p.axes[i].homing_error_counts);
+      CHECK(std::abs(*p.axes[i].homing_error_counts) <= e_max * counts_per_rad);
+      bound += j.col(static_cast<Eigen::Index>(i)).norm() * e_max;
+    }
+    bound = 1.01 * bound + p.tolerance;
+    worst_bound_mm = std::max(worst_bound_mm, bound * mm);
+    CHECK(p.error->norm() <= bound);
+  }
+  // The run shows a spread of tens to hundreds of um, far inside the 23-31 mm
+  // that 0x607C = 0 left (the switch edges lie 1.8 deg from HOME).
+  CHECK(r.worst_error_mm() <= worst_bound_mm);
+  CHECK(worst_bound_mm < 10.0);
+  UNSCOPED_INFO("worst error " << r.worst_error_mm() << " mm, bound " << worst_bound_mm << " mm");
+  CHECK(r.worst_error_mm() > 0.0);
 }
 
 TEST_CASE("trajectory in cyclic synchronous position on SYNC", "[trajectory][402]") {

@@ -102,4 +102,9 @@ std::string homing_method_ranges();
 /// do not home on the home switch (limit switch, index only, 35, 37).
 std::optional<HomeSwitchGeometry> geometry_of_method(int method);
 
+/// The method that homes on the same edge E as `method` but without the index
+/// step: 17-30 for 1-14 (CiA 402 numbers them 16 apart), the method itself
+/// for 17-30; nothing for the others (33-37 have no switch).
+std::optional<std::int8_t> switch_only_method(std::int8_t method);
+
 }  // namespace cia402

@@ -15,6 +15,7 @@
 #include <string_view>
 #include <vector>
 
+#include "cia402/axis_physics.hpp"
 #include "cia402/homing_method.hpp"
 #include "config/config_error.hpp"
 
@@ -27,7 +28,11 @@ struct HomingSettings {
   std::uint32_t switch_search_speed = 80'000; ///< 0x6099:1, counts/s (5 motor rev/s)
   std::uint32_t zero_search_speed = 4'000;    ///< 0x6099:2, counts/s (0.25 motor rev/s)
   std::uint32_t acceleration = 400'000;       ///< 0x609A, counts/s²
-  std::int32_t home_offset = 0;               ///< 0x607C, counts: what the home point reads
+  /// 0x607C, counts: what the home point reads, when [axis.homing] says so.
+  /// Absent: the master writes the nominal home of the method it runs
+  /// (cia402::home_offset_for, cia402/homing_geometry.hpp), so that 0x6064
+  /// reads the angle from the axis zero after homing.
+  std::optional<std::int32_t> home_offset;
   /// Warn when the switch-edge-to-index distance is closer than this fraction
   /// of the index period to either neighbouring index pulse (docs/HOMING.md,
   /// "Where the index lies").
@@ -49,6 +54,10 @@ struct AxisSettings {
   /// bring-up (CiA 301 §7.5.2.24); unset: not checked.
   std::optional<std::uint32_t> vendor_id;
   std::optional<std::uint32_t> product_code;
+  /// The axis's switches, index and mechanics as configured (cia402/axis_physics.hpp):
+  /// the emulator models them, the master takes the nominal switch edges from
+  /// them (cia402/homing_geometry.hpp).
+  AxisPhysics physics;
 
   std::uint32_t counts_per_motor_revolution() const { return 4U * encoder_lines; }
   double counts_per_output_degree() const { return counts_per_motor_revolution() * gear_ratio / 360.0; }
@@ -68,8 +77,9 @@ struct RobotSettings {
   const AxisSettings* axis_by_node(std::uint8_t node) const;
 };
 
-/// The sub-tables of an [[axis]] that describe the emulated physics; this reader
-/// skips them, the emulator reads them.
+/// The sub-tables of an [[axis]] that describe the emulated physics. This reader
+/// reads all but "firmware" into AxisSettings::physics (cia402/axis_physics.hpp);
+/// [axis.firmware] only the emulator reads.
 inline constexpr std::array<std::string_view, 5> kPhysicsTables = {"encoder_model", "home_switch", "limits",
                                                                    "mechanics", "firmware"};
 

@@ -38,6 +38,7 @@
 #include <vector>
 
 #include "canopen/time.hpp"
+#include "cia402/homing_geometry.hpp"
 #include "emulator/axis_config.hpp"
 #include "emulator/motion_profile.hpp"
 #include "emulator/sensor_events.hpp"
@@ -92,10 +93,9 @@ struct TruthEdge {
 /// is the state [c, c + 1): moving + the state entered at x is floor(x),
 /// moving - it is ceil(x) - 1. The two differ only for an edge exactly on a
 /// count boundary (floor(x) there is the state just left), which is where a
-/// gated index pulse's edges lie.
-inline double count_entered(double x, int direction) {
-  return direction < 0 ? std::ceil(x) - 1.0 : std::floor(x);
-}
+/// gated index pulse's edges lie. (The profile's one definition,
+/// cia402/homing_geometry.hpp, which the master's nominal home also uses.)
+using cia402::count_entered;
 
 /// The index pulses, truly (truth side): pulse k is active on
 /// [first + k * period, first + k * period + width), model counts.

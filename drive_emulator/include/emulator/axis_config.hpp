@@ -13,21 +13,16 @@
 #include <string>
 #include <string_view>
 
+#include "cia402/axis_physics.hpp"
 #include "cia402/homing_method.hpp"
 
 namespace emulator {
 
-/// The three switch technologies the paper compares (section II): the micro
-/// switch has the largest hysteresis and the worst repeatability (up to
-/// 200 µm), optical switches the best (about 20 µm), inductive proximity
-/// switches lie between.
-enum class SwitchType : std::uint8_t {
-  MicroSwitch,
-  InductiveProximity,
-  Optical,
-};
-
-std::string_view to_string(SwitchType type);
+/// The three switch technologies the paper compares (section II), and the
+/// wiring of the home input: the configuration's words (cia402/axis_physics.hpp).
+using cia402::HomeInputWiring;
+using cia402::SwitchType;
+using cia402::to_string;
 
 /// Imperfections of one switch, as travel at the actuator.
 ///
@@ -42,8 +37,9 @@ struct SwitchCharacteristics {
   double repeatability_m = 200e-6;
 };
 
-/// The paper's values per technology: micro switch 400 µm / 200 µm, inductive
-/// proximity 150 µm / 80 µm, optical 30 µm / 20 µm (hysteresis / repeatability).
+/// The paper's values per technology (cia402::SwitchSettings::of_type): micro
+/// switch 400 µm / 200 µm, inductive proximity 150 µm / 80 µm, optical 30 µm /
+/// 20 µm (hysteresis / repeatability), in metres.
 SwitchCharacteristics default_characteristics(SwitchType type);
 
 /// One switch: technology, imperfections, wiring.
@@ -83,17 +79,6 @@ struct LimitSwitchConfig {
   SwitchConfig sw{};
 };
 
-/// What drives the drive's home input (0x60FD bit 2).
-enum class HomeInputWiring : std::uint8_t {
-  /// The home switch alone.
-  SwitchOnly,
-  /// The paper's fix (section V, Fig. 6): an external AND gate of the home
-  /// switch and the encoder's index pulse, so the input is active only during
-  /// an index pulse while the switch is actuated.
-  SwitchAndIndex,
-};
-
-std::string_view to_string(HomeInputWiring wiring);
 
 struct EncoderConfig {
   /// Lines per motor revolution on A/B; the drive counts x4 (quadrature).

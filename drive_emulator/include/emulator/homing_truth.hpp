@@ -10,31 +10,15 @@
 // start. A count c stands for the quadrature state [c, c + 1), so the
 // reference as a position is that state's lower boundary, and a drive homed
 // on it reads believed - true = floor(x) - x, in (-1, 0], wherever the axis
-// stands: the encoder's own quantisation, nothing of the homing. Per method
-// family (docs/HOMING.md "How the drive moves"), with Df the final direction and
-// count_entered() the state entered at an edge:
-//
-//   17-30 (switch only)  E = the nominal edge the method crosses last: the
-//                        operate edge when entering, the release edge (edge
-//                        widened by the hysteresis) when leaving; limit
-//                        switches for 17 / 18, the home switch otherwise.
-//                        Reference count_entered(E, Df).
-//   1-14 (with index)    the first index leading edge in Df strictly beyond
-//                        that E (moving +, a pulse's lower end; moving -, its
-//                        upper end). Reference count_entered(that edge, Df):
-//                        for the one-count gated index (edges on count
-//                        boundaries) the pulse's own count in both directions.
-//   AND-gated home input (HomeInputWiring::SwitchAndIndex, home switch
-//                        methods) the gated input changes only at index
-//                        edges: E is the edge nearest the nominal switch edge
-//                        of the index pulse, inside the switch, that the
-//                        method crosses last (leaving moving +: its upper
-//                        end; leaving moving -: its lower end; entering: its
-//                        leading end). Then as above.
-//   33, 34 (index only)  the first index leading edge in Df strictly beyond
-//                        where the procedure started.
-//   35, 37 (here)        the count at which homing was done: the home the
-//                        user asked for, so only the quantisation is left.
+// stands: the encoder's own quantisation, nothing of the homing. Which edge
+// that is, per method family, is the profile's one algorithm
+// (cia402/homing_geometry.hpp, cia402::nominal_home_edge), fed with the axis's
+// own switch models and index pulses; the master takes its home offset 0x607C
+// from the same algorithm fed with the configuration (cia402::home_offset_for),
+// so that with the master's offset the perfect homing's frame is the axis
+// frame: 0x4000:3 is the true angle in counts, within the quantisation.
+// Methods 35, 37: the count at which homing was done (the home the user
+// asked for, so only the quantisation is left).
 
 #include <cstdint>
 #include <optional>

@@ -1,8 +1,7 @@
 #pragma once
-// The emulator's part of the robot configuration file: the physics sub-tables
-// of each [[axis]] (cia402::kPhysicsTables) that the shared reader
-// (cia402/robot_config.hpp) skips, turned into an AxisConfig (the physical
-// model) and a DeviceConfig (the drive's firmware and CiA 402 parameters).
+// The emulator's part of the robot configuration file: the physics of each
+// [[axis]] (cia402::kPhysicsTables), turned into an AxisConfig (the physical
+// model, SI) and a DeviceConfig (the drive's firmware and CiA 402 parameters).
 //
 //   [axis.encoder_model]    index pulse: present, motor angle, width
 //   [axis.mechanics]        power-on position, switch lever radius
@@ -10,6 +9,10 @@
 //   [axis.limits.negative]  limit switches: position, technology, imperfections
 //   [axis.limits.positive]
 //   [axis.firmware]         control cycle, homing engine choices, 0x6065.. defaults
+//
+// The first five are read by the shared reader (cia402/axis_physics.hpp, in
+// the file's units, into cia402::AxisSettings::physics), because the master
+// needs the nominal switch edges too; [axis.firmware] is read here.
 //
 // Every key is optional; an absent key (or table) takes the paper's default
 // (docs/ARCHITECTURE.md, "The physical model"). Angles are output-shaft degrees (`_deg`),
@@ -20,8 +23,8 @@
 // Shared keys come from the [[axis]] table itself (cia402::AxisSettings): the
 // encoder's lines and the gear ratio, the travel between the hard stops, and
 // [axis.homing], whose values are also the drive's stored defaults of 0x6098,
-// 0x6099, 0x609A and 0x607C (the drive was commissioned with them; a master
-// writes them anyway).
+// 0x6099, 0x609A and 0x607C (the drive was commissioned with them: 0x607C is
+// cia402::home_offset_for the configured method; a master writes them anyway).
 //
 // Errors: config::ConfigError naming the file, line, dotted key and the
 // allowed range; unknown keys in a physics table are errors too (each table's
@@ -57,11 +60,11 @@ struct RobotSetup {
   const DriveSetup* drive_for(std::uint8_t node) const;
 };
 
-/// Reads [axis.encoder_model], [axis.mechanics], [axis.home_switch] and
-/// [axis.limits] of one [[axis]] table (`axis_table`; its own keys are not
-/// touched and its finish() is not called) on top of `settings`'s encoder,
-/// gear ratio and travel. The result passes `validate()`; the hard stops are
-/// the travel ends. Throws config::ConfigError.
+/// The physical model of one axis from `settings.physics` ([axis.encoder_model],
+/// [axis.mechanics], [axis.home_switch], [axis.limits], read by the shared
+/// reader cia402::read_axis_physics) and `settings`'s encoder, gear ratio and
+/// travel, in SI. The result passes `validate()`, else config::ConfigError at
+/// `axis_table`'s "mechanics"; the hard stops are the travel ends.
 AxisConfig load_axis_physics(config::ConfigTable& axis_table, const cia402::AxisSettings& settings);
 
 /// Reads [axis.firmware] into the device's configuration: node-ID, identity

@@ -19,13 +19,16 @@
 //   3. SDO: the drive TPDO1..4 (0x1800.., 0x1A00..) checked against the map the
 //      process image expects, and re-mapped by the CiA 301 procedure if they differ;
 //   4. SDO: 0x1017 producer heartbeat time; homing parameters 0x6098, 0x6099:1/2,
-//      0x609A, 0x607C from the configuration;
+//      0x609A from the configuration, 0x607C = cia402::home_offset_for the
+//      configured method (the configured home_offset, else the method's nominal home);
 //   5. heartbeat consumer entry for the node; NMT start; wait for its first
 //      TPDO1 and TPDO2 (MasterOptions::first_pdo_timeout).
 //
 // Homing one axis (docs/HOMING.md "Homing status bits"):
 //   fault reset if the drive is in Fault (0x603F and the last EMCY are reported);
-//   0x6060 = 6 and wait for 0x6061 = 6 in TPDO1; 0x6098 = method; Shutdown,
+//   0x6060 = 6 and wait for 0x6061 = 6 in TPDO1; 0x607C = the home offset of
+//   the method (HomeRequest::home_offset; written when the master's last write
+//   of 0x607C to the node was another value); 0x6098 = method; Shutdown,
 //   Switch on, Enable operation (0x06, 0x07, 0x0F), each confirmed by the
 //   statusword in a TPDO; controlword 0x1F (rising edge of bit 4). From the SDO
 //   confirmation on, every TPDO is judged: bits 13,12,10 = 0,1,1 complete;
@@ -139,6 +142,12 @@ struct HomeRequest {
   std::uint8_t node = 0;
   std::optional<std::int8_t> method;         ///< instead of the configured one
   std::optional<canopen::Duration> timeout;  ///< instead of homing_timeout()
+  /// 0x607C written before the homing, instead of cia402::home_offset_for(axis,
+  /// method): the configured home_offset, else the method's nominal home
+  /// (cia402/homing_geometry.hpp), so that 0x6064 reads the angle from the axis zero.
+  std::optional<std::int32_t> home_offset;
+  /// Leave 0x607C as the drive holds it (the PLCopen blocks write their own).
+  bool keep_home_offset = false;
 };
 
 /// Master-driven homing on the home switch gated by the index pulse, with
@@ -307,6 +316,10 @@ class Master {
 
   // ---- observers ---------------------------------------------------------
   const ProcessImage& image() const { return *image_; }
+  /// `handler` runs for every TPDO the image receives, once the image holds
+  /// it (homing_trace.hpp records them). It cannot be removed: a handler that
+  /// may outlive what it feeds checks that (a weak_ptr).
+  void add_image_listener(ProcessImage::UpdateHandler handler) { image_->on_update(std::move(handler)); }
   const cia402::RobotSettings& robot() const { return robot_; }
   const MasterOptions& options() const { return options_; }
   /// The axis's position from the TPDO image, output degrees; nullopt before its first TPDO2.

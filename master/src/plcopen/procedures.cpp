@@ -5,6 +5,7 @@
 
 #include <cstdlib>
 
+#include "cia402/homing_geometry.hpp"
 #include "cia402/objects.hpp"
 #include "master/plcopen/homing.hpp"
 
@@ -108,6 +109,12 @@ ErrorId McHome::on_start(std::string& why) {
     HomeRequest r;
     r.node = axis_.node();
     r.method = method;
+    // Position written above; else the blocks' default SetPosition, the
+    // configured method's 0x607C, whatever method runs (the master-driven
+    // steps default to the same value, so both paths home alike).
+    r.keep_home_offset = position.has_value();
+    if (!position)
+      r.home_offset = cia402::home_offset_for(axis_.settings(), axis_.settings().homing.method);
     if (time_limit > canopen::Duration{0})
       r.timeout = time_limit;
     homing_ = true;
@@ -118,7 +125,8 @@ ErrorId McHome::on_start(std::string& why) {
   seq_.add([this] {
     homing_ = false;
     report_ = home_->home;
-    return position ? axis_.write_i32(od402::k607c_home_offset, 0, axis_.settings().homing.home_offset)
+    return position ? axis_.write_i32(od402::k607c_home_offset, 0,
+                                      cia402::home_offset_for(axis_.settings(), axis_.settings().homing.method))
                     : AsyncHandle{};
   });
   if (velocity != 0)

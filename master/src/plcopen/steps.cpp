@@ -9,6 +9,7 @@
 
 #include <cstdlib>
 
+#include "cia402/homing_geometry.hpp"
 #include "cia402/objects.hpp"
 #include "cia402/touch_probe_bits.hpp"
 #include "master/plcopen/homing.hpp"
@@ -91,7 +92,10 @@ bool standing(const Axis& axis, const DriveImage& d, canopen::TimePoint stop_sen
   return (last && *last > stop_sent) || axis.now() - stop_sent > kRestSilence;
 }
 
-std::int32_t config_offset(const Axis& a) { return a.settings().homing.home_offset; }
+// What the configuration has the drive hold: the home offset of its configured method.
+std::int32_t config_offset(const Axis& a) {
+  return cia402::home_offset_for(a.settings(), a.settings().homing.method);
+}
 
 }  // namespace
 
@@ -549,6 +553,7 @@ ErrorId FinishHoming::on_start(std::string& why) {
     HomeRequest r;
     r.node = axis_.node();
     r.method = 37;
+    r.keep_home_offset = true;  // the offset just written
     return axis_.home(r);
   });
   seq_.add([this] {
