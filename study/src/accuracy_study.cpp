@@ -15,6 +15,7 @@
 #include "kinematics/forward.hpp"
 #include "kinematics/trajectory.hpp"
 #include "master/homing_plan.hpp"
+#include "master/trajectory.hpp"
 #include "study_world.hpp"
 
 namespace study {
@@ -197,8 +198,59 @@ double true_home_rad(emulator::EmulatedDrive& drive, std::int32_t home_offset) {
 
 }  // namespace detail
 
+bool trajectory_sampled(int cycle, int cycles, int samples) {
+  if (samples <= 0 || cycles <= 0 || cycle < 0 || cycle >= cycles)
+    return false;
+  if (samples >= cycles)
+    return true;
+  const int stride = cycles / samples;
+  return cycle % stride == 0 && cycle / stride < samples;
+}
+
+namespace {
+
+// The trajectory over the bus after the cycle's homing, against the formula
+// (TrajectoryCheck): one master::run_trajectory on the cycle's own executor.
+TrajectoryCheck check_trajectory_over_bus(detail::World& world, const kinematics::Robot& arm,
+                                          const CycleResult& cycle) {
+  TrajectoryCheck check;
+  const auto report = world.run<master::TrajectoryReport>(
+      [&](auto done) { master::run_trajectory(world.master, arm, master::TrajectoryOptions{}, done); },
+      std::chrono::seconds(600));
+  if (!report) {
+    check.failure = "the trajectory gave no report in 600 s of virtual time";
+    return check;
+  }
+  if (report->failure) {
+    check.failure = report->failure.text();
+    return check;
+  }
+  if (!report->truth_available || report->points.size() != static_cast<std::size_t>(kPoints)) {
+    check.failure = report->truth_available ? "the trajectory did not visit HOME..P10" : report->truth_note;
+    return check;
+  }
+  const double mm = report->millimetres_per_unit();
+  check.complete = true;
+  check.within_tolerance = true;
+  for (std::size_t k = 0; k < static_cast<std::size_t>(kPoints); ++k) {
+    const master::TrajectoryPointReport& p = report->points[k];
+    const Eigen::Vector3d measured = *p.error * mm;
+    const Eigen::Vector3d formula(cycle.tool_error_mm[k][0], cycle.tool_error_mm[k][1], cycle.tool_error_mm[k][2]);
+    check.measured_mm[k] = {measured.x(), measured.y(), measured.z()};
+    check.disagreement_mm[k] = (measured - formula).norm();
+    check.tolerance_mm[k] = p.tolerance * mm;
+    check.max_disagreement_mm = std::max(check.max_disagreement_mm, check.disagreement_mm[k]);
+    check.max_tolerance_mm = std::max(check.max_tolerance_mm, check.tolerance_mm[k]);
+    if (check.disagreement_mm[k] > check.tolerance_mm[k])
+      check.within_tolerance = false;
+  }
+  return check;
+}
+
+}  // namespace
+
 CycleResult run_cycle(const emulator::RobotSetup& robot, const kinematics::Robot& arm, Strategy strategy,
-                      std::uint64_t seed, const StudyOptions& options) {
+                      std::uint64_t seed, const StudyOptions& options, bool check_trajectory) {
   CycleResult result;
   result.strategy = strategy;
   result.seed = seed;
@@ -279,6 +331,15 @@ CycleResult run_cycle(const emulator::RobotSetup& robot, const kinematics::Robot
     result.tool_error_mm[k] = {d.x(), d.y(), d.z()};
     result.tool_error_norm_mm[k] = d.norm();
   }
+  if (check_trajectory) {
+    if (result.complete) {
+      result.trajectory = check_trajectory_over_bus(world, arm, result);
+    } else {
+      result.trajectory = TrajectoryCheck{};
+      result.trajectory->failure = "not homed";
+    }
+    result.simulated_s = world.seconds();
+  }
   return result;
 }
 
@@ -326,6 +387,17 @@ Summary summarize(const std::vector<CycleResult>& cycles, const emulator::RobotS
       tool.push_back(c.tool_error_norm_mm[k]);
       per_point[k].push_back(c.tool_error_norm_mm[k]);
     }
+    if (c.trajectory) {
+      ++s.trajectory_samples;
+      if (!c.trajectory->complete) {
+        ++s.trajectory_failed;
+      } else {
+        if (!c.trajectory->within_tolerance)
+          ++s.trajectory_outside;
+        s.trajectory_max_disagreement_mm = std::max(s.trajectory_max_disagreement_mm, c.trajectory->max_disagreement_mm);
+        s.trajectory_max_tolerance_mm = std::max(s.trajectory_max_tolerance_mm, c.trajectory->max_tolerance_mm);
+      }
+    }
   }
   s.joint_error_counts = spread_of(counts);
   s.joint_error_urad = spread_of(urad);
@@ -352,6 +424,9 @@ StudyResult run_study(const emulator::RobotSetup& robot, const kinematics::Robot
   result.options = options;
   if (options.cycles < 0)
     throw std::invalid_argument(fmt::format("cycles = {}: give 0 or more", options.cycles));
+  if (options.trajectory_sample < 0)
+    throw std::invalid_argument(
+        fmt::format("trajectory sample = {}: give 0 (off) or the number of cycles to check", options.trajectory_sample));
   if (!(options.start_min_deg > 0.0) || options.start_max_deg < options.start_min_deg) {
     throw std::invalid_argument(fmt::format(
         "start distance {}..{} deg: give 0 < min <= max (degrees before the switch edge)", options.start_min_deg,
@@ -387,7 +462,8 @@ StudyResult run_study(const emulator::RobotSetup& robot, const kinematics::Robot
         const std::size_t b = item / cycles;
         const int cycle = static_cast<int>(item % cycles);
         CycleResult c = run_cycle(blocks[b].setup, arm, blocks[b].strategy,
-                                  cycle_seed(options.seed, blocks[b].type, cycle), options);
+                                  cycle_seed(options.seed, blocks[b].type, cycle), options,
+                                  trajectory_sampled(cycle, options.cycles, options.trajectory_sample));
         c.switch_type = blocks[b].type;
         c.cycle = cycle;
         result.cycles[item] = std::move(c);

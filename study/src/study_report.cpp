@@ -192,6 +192,24 @@ std::string summary_text(const StudyResult& result, const PaperTableCheck& paper
       "read as degrees the same rows miss by up to {:.4f} in. The paper's conclusion is internally loose:\n"
       "its Table VI maximum is 0.0710 in = 1.80 mm, so 'under 0.025 mm' would be a 98.6 % improvement, not 72 %.\n",
       paper.max_difference_in, paper.max_difference_if_degrees_in);
+  if (result.options.trajectory_sample > 0) {
+    out += fmt::format(
+        "\nCross-check over the bus (--trajectory-sample {}: cycles 0, {}, ... of each block): after the cycle's\n"
+        "homing the robot runs HOME..P10 over the sim: bus (ds402-master trajectory's library, profile position);\n"
+        "measured = FK(true) - FK(nominal) from the drives' truth 0x4000:1 at each point, formula = the study's\n"
+        "FK(true joints) - FK(believed joints) from the joint errors after homing. They must agree within the\n"
+        "positioning tolerance the run reports at each point (0x6067 window + target rounding, through the Jacobian).\n",
+        result.options.trajectory_sample,
+        std::max(1, result.options.cycles / std::max(1, result.options.trajectory_sample)));
+    out += fmt::format("{:<20} {:<13} {:>7} {:>6} {:>8} {:>18} {:>14}\n", "switch", "strategy", "sampled", "failed",
+                       "outside", "max disagreement", "max tolerance");
+    for (const Summary& s : result.summaries) {
+      out += fmt::format("{:<20} {:<13} {:>7} {:>6} {:>8} {:>15.3f} um {:>11.3f} um\n",
+                         emulator::to_string(s.switch_type), to_string(s.strategy), s.trajectory_samples,
+                         s.trajectory_failed, s.trajectory_outside, 1000.0 * s.trajectory_max_disagreement_mm,
+                         1000.0 * s.trajectory_max_tolerance_mm);
+    }
+  }
   const double rate = result.wall_s > 0.0 ? result.simulated_s / result.wall_s : 0.0;
   const double cpu_rate = result.cpu_s > 0.0 ? result.simulated_s / result.cpu_s : 0.0;
   out += fmt::format(
@@ -263,6 +281,7 @@ void write_summary_json(const std::filesystem::path& file, const StudyResult& re
   j["seed"] = result.options.seed;
   j["min_wake_interval_ms"] = std::chrono::duration<double, std::milli>(result.options.min_wake_interval).count();
   j["touch_probe_available"] = result.touch_probe_available;
+  j["trajectory_sample"] = result.options.trajectory_sample;
   j["simulated_s"] = result.simulated_s;
   j["wall_s"] = result.wall_s;
   j["cpu_s"] = result.cpu_s;
@@ -297,6 +316,13 @@ void write_summary_json(const std::filesystem::path& file, const StudyResult& re
     b["tool_error_mm_per_point"] = points;
     b["neighbour_pulse_axes"] = s.neighbour_pulse;
     b["index_warnings"] = s.index_warnings;
+    if (result.options.trajectory_sample > 0) {
+      b["trajectory_check"] = {{"sampled_cycles", s.trajectory_samples},
+                               {"failed", s.trajectory_failed},
+                               {"outside_tolerance", s.trajectory_outside},
+                               {"max_disagreement_um", 1000.0 * s.trajectory_max_disagreement_mm},
+                               {"tolerance_um", 1000.0 * s.trajectory_max_tolerance_mm}};
+    }
     const double gain = improvement_over_switch_only(result, s.switch_type, s.strategy);
     if (!std::isnan(gain) && s.strategy != Strategy::SwitchOnly)
       b["improvement_over_switch_only"] = gain;

@@ -1,7 +1,7 @@
 // ds402-study: the accuracy study of issue 7 (study/include/study/accuracy_study.hpp).
 //
 //   ds402-study [--cycles N] [--seed S] [--switch micro_switch,...] [--strategy switch_only,...]
-//               [--hazard-steps N] [--hazard-homings N] [--threads N] [--min-wake-ms MS]
+//               [--hazard-steps N] [--hazard-homings N] [--trajectory-sample K] [--threads N] [--min-wake-ms MS]
 //               [--config FILE] [--out DIR] [--no-plots]
 //
 // Writes DIR/summary.txt, DIR/cycles.csv, DIR/summary.json, DIR/hazard.csv and
@@ -70,6 +70,10 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(0, 10'000));
   app.add_option("--hazard-homings", hazard_options.homings, "homings per switch position")
       ->capture_default_str()->check(CLI::Range(1, 100'000));
+  app.add_option("--trajectory-sample", options.trajectory_sample,
+                 "cross-check: for K cycles of each block (every cycles/K-th) also run the trajectory over the bus "
+                 "and compare its measured tool error with the formula (0: off)")
+      ->capture_default_str()->check(CLI::Range(0, 1'000'000));
   app.add_option("--threads", options.threads, "worker threads")->capture_default_str()->check(CLI::Range(1, 64));
   app.add_option("--min-wake-ms", min_wake_ms,
                  "the drives wake at most this often (virtual ms; each control cycle still runs at its own time)")

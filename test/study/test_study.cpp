@@ -172,6 +172,61 @@ TEST_CASE("study: switch-only homing spreads as the configured switch model says
         3.0 * summary(SwitchType::Optical, Strategy::SwitchOnly).tool_error_mm.mean);
 }
 
+// Issue 14, point 5: the study's formula against the trajectory performed
+// over the bus. Sampled cycles: K = 2 of 4, cycles 0 and 2.
+TEST_CASE("study: the cross-check over the bus agrees with the formula within the positioning tolerance",
+          "[study][trajectory]") {
+  CHECK(study::trajectory_sampled(0, 4, 2));
+  CHECK_FALSE(study::trajectory_sampled(1, 4, 2));
+  CHECK(study::trajectory_sampled(2, 4, 2));
+  CHECK_FALSE(study::trajectory_sampled(3, 4, 2));
+  CHECK(study::trajectory_sampled(3, 4, 9));  // K >= cycles: every cycle
+  CHECK_FALSE(study::trajectory_sampled(0, 4, 0));
+
+  const std::uint64_t seed = 16;
+  INFO("seed " << seed);
+  study::StudyOptions options;
+  options.cycles = 4;
+  options.seed = seed;
+  options.switch_types = {SwitchType::MicroSwitch};
+  options.strategies = {Strategy::SwitchOnly, Strategy::SwitchIndex};
+  options.threads = 1;
+  options.trajectory_sample = 2;
+  const auto result = study::run_study(paper_robot_setup(), kinematics::paper_robot(), options);
+  int checked = 0;
+  for (const study::CycleResult& c : result.cycles) {
+    INFO(study::to_string(c.strategy) << " cycle " << c.cycle);
+    REQUIRE(c.complete);
+    CHECK(c.trajectory.has_value() == (c.cycle % 2 == 0));
+    if (!c.trajectory)
+      continue;
+    INFO(c.trajectory->failure);
+    REQUIRE(c.trajectory->complete);
+    ++checked;
+    for (std::size_t k = 0; k < static_cast<std::size_t>(study::kPoints); ++k) {
+      INFO("point " << k << ": measured |e| "
+                    << Eigen::Vector3d(c.trajectory->measured_mm[k][0], c.trajectory->measured_mm[k][1],
+                                       c.trajectory->measured_mm[k][2])
+                           .norm()
+                    << " mm, formula " << c.tool_error_norm_mm[k] << " mm");
+      CHECK(c.trajectory->disagreement_mm[k] <= c.trajectory->tolerance_mm[k]);
+      // The tolerance is a few um (10 counts of 0x6067 and half a count of
+      // rounding through the Jacobian), far below the switch-only error.
+      CHECK(c.trajectory->tolerance_mm[k] < 0.1);
+    }
+    CHECK(c.trajectory->within_tolerance);
+  }
+  CHECK(checked == 4);
+  for (const study::Summary& s : result.summaries) {
+    CHECK(s.trajectory_samples == 2);
+    CHECK(s.trajectory_failed == 0);
+    CHECK(s.trajectory_outside == 0);
+    CHECK(s.trajectory_max_disagreement_mm <= s.trajectory_max_tolerance_mm);
+  }
+  const std::string text = study::summary_text(result, study::paper_table_check(kinematics::paper_robot()));
+  CHECK_THAT(text, Catch::Contains("Cross-check over the bus (--trajectory-sample 2"));
+}
+
 TEST_CASE("study: the same seed gives the same cycle, whatever the strategy order or threads", "[study]") {
   const std::uint64_t seed = 14;
   INFO("seed " << seed);

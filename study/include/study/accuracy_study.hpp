@@ -88,6 +88,38 @@ struct StudyOptions {
   /// at its own physics time either way; this sets how often they wake).
   canopen::Duration min_wake_interval = std::chrono::milliseconds(10);
   unsigned threads = 2;
+  /// The cross-check over the bus (issue 14, point 5): for this many cycles of
+  /// each (switch type, strategy) block, spread over the block (every
+  /// (cycles / K)-th, trajectory_sampled()), the homed robot also runs the
+  /// paper's trajectory HOME..P10 over the sim: bus (master::run_trajectory,
+  /// profile position) and the tool error it measures from the drives' truth
+  /// is compared with the study's formula. 0: off (the default: it adds the
+  /// trajectory's virtual time, about twice the homing's, to each sampled cycle).
+  int trajectory_sample = 0;
+};
+
+/// Whether cycle `cycle` (0-based) of `cycles` is one of the `samples` of the
+/// cross-check: cycle = k * (cycles / samples) for k = 0 .. samples - 1 (every
+/// cycle when samples >= cycles).
+bool trajectory_sampled(int cycle, int cycles, int samples);
+
+/// The cross-check of one cycle: the trajectory over the bus after its homing.
+/// Per point k (HOME, P1 .. P10): measured = FK(true) - FK(nominal) from the
+/// drives' truth 0x4000:1 at arrival (master/trajectory.hpp); formula = the
+/// cycle's tool_error_mm[k], FK(q_k - e) - FK(q_k) with the joint errors e
+/// taken after homing. They differ by the positioning (believed - nominal:
+/// target rounding, the 0x6067 window) and by the quantisation's change
+/// between where the axis stood after homing and where it stands at the point
+/// (under a count): both within the positioning tolerance the run reports.
+struct TrajectoryCheck {
+  bool complete = false;
+  std::string failure;  ///< why the trajectory did not run or complete
+  std::array<std::array<double, 3>, kPoints> measured_mm{};
+  std::array<double, kPoints> disagreement_mm{};  ///< |measured - formula|
+  std::array<double, kPoints> tolerance_mm{};     ///< the run's positioning tolerance at the point
+  double max_disagreement_mm = 0.0;
+  double max_tolerance_mm = 0.0;
+  bool within_tolerance = false;  ///< every point's disagreement within its tolerance
 };
 
 /// One homing of one axis in one cycle.
@@ -116,7 +148,8 @@ struct CycleResult {
   /// Tool error FK(true) - FK(believed) per trajectory point, mm (x, y, z).
   std::array<std::array<double, 3>, kPoints> tool_error_mm{};
   std::array<double, kPoints> tool_error_norm_mm{};
-  double simulated_s = 0.0;  ///< virtual time of bring-up and home-all
+  double simulated_s = 0.0;  ///< virtual time of bring-up and home-all (and of the trajectory, when checked)
+  std::optional<TrajectoryCheck> trajectory;  ///< the cross-check, for the sampled cycles
 };
 
 /// Mean, 99th percentile and maximum of absolute values.
@@ -159,6 +192,12 @@ struct Summary {
   std::array<Spread, kPoints> per_point_mm{};
   int neighbour_pulse = 0;        ///< axes homed a whole index period (or more) off
   int index_warnings = 0;         ///< axes whose index-distance warning fired
+  /// The cross-check (TrajectoryCheck) over this block's sampled cycles.
+  int trajectory_samples = 0;     ///< cycles sampled
+  int trajectory_failed = 0;      ///< of them, trajectories that did not complete
+  int trajectory_outside = 0;     ///< of them, with a point outside its tolerance
+  double trajectory_max_disagreement_mm = 0.0;
+  double trajectory_max_tolerance_mm = 0.0;
 };
 
 struct StudyResult {
@@ -179,8 +218,9 @@ emulator::RobotSetup strategy_setup(const emulator::RobotSetup& robot, emulator:
                                     Strategy strategy);
 
 /// Runs one cycle (fresh robot and master, `seed`). `robot` is a strategy_setup().
+/// With `check_trajectory`, after the homing also the cross-check (TrajectoryCheck).
 CycleResult run_cycle(const emulator::RobotSetup& robot, const kinematics::Robot& arm, Strategy strategy,
-                      std::uint64_t seed, const StudyOptions& options);
+                      std::uint64_t seed, const StudyOptions& options, bool check_trajectory = false);
 
 /// The seed of cycle `cycle` for switch type `type` (the same for every strategy).
 std::uint64_t cycle_seed(std::uint64_t seed, emulator::SwitchType type, int cycle);
