@@ -374,7 +374,6 @@ std::string phase_colour(const std::string& phase) {
 
 std::string homing_trace_gnuplot(const HomingTrace& trace, const std::string& csv_path,
                                  const std::string& png_path) {
-  const auto csv = gnuplot_quoted(csv_path).value_or("''");
   const auto png = gnuplot_quoted(png_path).value_or("''");
   double end_ms = 0.0;
   for (const auto& s : trace.samples)
@@ -387,11 +386,24 @@ std::string homing_trace_gnuplot(const HomingTrace& trace, const std::string& cs
       "set terminal pngcairo size 960,{} noenhanced font ',10'\n"
       "set output {}\n"
       "set datafile separator ','\n"
-      "set key autotitle columnhead\n"
       "set multiplot title 'Homing trace: 0x6064 in the homed frame, statusword phases, home switch and latch "
       "(time from the homing start)'\n"
       "set xrange [0:{:.1f}]\n",
       csv_path, height, png, x_end);
+  // Each axis's samples as a datablock (time ms, 0x6064 homed frame, home
+  // switch, bit 12): filtering the CSV by node in `plot` would break the lines
+  // wherever the axes' rows interleave. The CSV holds the same values.
+  for (const HomingTraceAxis& a : trace.axes) {
+    gp += fmt::format("$axis{} << EOD\n", a.node);
+    for (const auto& s : trace.samples) {
+      if (s.node == a.node) {
+        gp += fmt::format("{:.3f},{:.1f},{},{}\n", s.time_ms, s.position_homed,
+                          cia402::has(s.digital_inputs, DigitalInput::HomeSwitch) ? 1 : 0,
+                          bit(s.statusword, Statusword::HomingAttained) ? 1 : 0);
+      }
+    }
+    gp += "EOD\n";
+  }
   // Layout: per axis a position panel (0.62 of its slot) and a strip below it.
   const double top = 0.95;
   const double slot = (top - 0.03) / static_cast<double>(n);
@@ -420,8 +432,8 @@ std::string homing_trace_gnuplot(const HomingTrace& trace, const std::string& cs
     const auto view = position_view(trace, a);
     gp += fmt::format("set yrange [{:.0f}:{:.0f}]\n", view.lo, view.hi);
     if (view.clipped_from) {
-      gp += fmt::format("set label 23 'search from {:.0f} counts' at graph 0.01, graph {} textcolor rgb '#1f4e79'\n",
-                        *view.clipped_from, *view.clipped_from < view.lo ? "0.05" : "0.9");
+      gp += fmt::format("set label 23 'search from {:.0f} counts' at graph 0.3, graph {} textcolor rgb '#1f4e79'\n",
+                        *view.clipped_from, *view.clipped_from < view.lo ? "0.05" : "0.8");
     }
     gp += "set format x ''\nunset xlabel\nset grid\nset key top right opaque box\n";
     gp += fmt::format("set arrow 1 from graph 0, first {} to graph 1, first {} nohead dashtype 2 lc rgb '#38761d'\n",
@@ -442,8 +454,7 @@ std::string homing_trace_gnuplot(const HomingTrace& trace, const std::string& cs
                         *a.latch_ms, *a.latch_ms);
     }
     gp += fmt::format(
-        "plot {} using 1:($2=={} ? $9 : 1/0) with lines lw 2 lc rgb '#1f4e79' title '0x6064 (homed frame)'\n", csv,
-        a.node);
+        "plot $axis{} using 1:2 with lines lw 2 lc rgb '#1f4e79' title '0x6064 (homed frame)'\n", a.node);
     // The strip: home switch (0x60FD bit 2) and the latch.
     gp += "unset object\nunset label\nunset arrow\n";
     gp += fmt::format("set tmargin at screen {:.4f}\nset bmargin at screen {:.4f}\n", split - 0.005 * slot, y0 + 0.1 * slot);
@@ -461,9 +472,9 @@ std::string homing_trace_gnuplot(const HomingTrace& trace, const std::string& cs
     }
     gp += "unset key\n";
     gp += fmt::format(
-        "plot {} using 1:($2=={} ? $12 : 1/0) with steps lw 2 lc rgb '#b45f06', "
-        "'' using 1:($2=={} ? 1.5 + $16 : 1/0) with steps lw 2 lc rgb '#38761d'\n",
-        csv, a.node, a.node);
+        "plot $axis{} using 1:3 with steps lw 2 lc rgb '#b45f06', "
+        "'' using 1:(1.5 + $4) with steps lw 2 lc rgb '#38761d'\n",
+        a.node);
     gp += "set autoscale y\nset ytics auto font ',10'\nset grid ytics\n";
   }
   gp += "unset multiplot\n";

@@ -114,7 +114,8 @@ class HomingTraceRecorder {
 /// One row per sample; the header names each column with its unit.
 std::string homing_trace_csv(const HomingTrace& trace);
 
-/// The gnuplot script that draws `trace` from `csv_path` into `png_path`.
+/// The gnuplot script that draws `trace` into `png_path`: one panel pair per
+/// axis, its data inline (the CSV's values; `csv_path` is named in its first line).
 std::string homing_trace_gnuplot(const HomingTrace& trace, const std::string& csv_path,
                                  const std::string& png_path);
 
