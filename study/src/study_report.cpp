@@ -13,6 +13,7 @@
 
 #include "config/version.hpp"
 #include "kinematics/forward.hpp"
+#include "master/gnuplot.hpp"
 #include "kinematics/trajectory.hpp"
 
 namespace study {
@@ -63,10 +64,6 @@ int axis_direction(const StudyResult& result, const Summary& s, std::size_t i) {
       return c.axes[i].final_direction;
   }
   return 0;
-}
-
-bool gnuplot_on_path() {
-  return std::system("command -v gnuplot >/dev/null 2>&1") == 0;  // NOLINT: a fixed command
 }
 
 }  // namespace
@@ -199,6 +196,24 @@ std::string summary_text(const StudyResult& result, const PaperTableCheck& paper
       "read as degrees the same rows miss by up to {:.4f} in. The paper's conclusion is internally loose:\n"
       "its Table VI maximum is 0.0710 in = 1.80 mm, so 'under 0.025 mm' would be a 98.6 % improvement, not 72 %.\n",
       paper.max_difference_in, paper.max_difference_if_degrees_in);
+  if (result.options.trajectory_sample > 0) {
+    out += fmt::format(
+        "\nCross-check over the bus (--trajectory-sample {}: cycles 0, {}, ... of each block): after the cycle's\n"
+        "homing the robot runs HOME..P10 over the sim: bus (ds402-master trajectory's library, profile position);\n"
+        "measured = FK(true) - FK(nominal) from the drives' truth 0x4000:1 at each point, formula = the study's\n"
+        "FK(true joints) - FK(believed joints) from the joint errors after homing. They must agree within the\n"
+        "positioning tolerance the run reports at each point (0x6067 window + target rounding, through the Jacobian).\n",
+        result.options.trajectory_sample,
+        std::max(1, result.options.cycles / std::max(1, result.options.trajectory_sample)));
+    out += fmt::format("{:<20} {:<13} {:>7} {:>6} {:>8} {:>18} {:>14}\n", "switch", "strategy", "sampled", "failed",
+                       "outside", "max disagreement", "max tolerance");
+    for (const Summary& s : result.summaries) {
+      out += fmt::format("{:<20} {:<13} {:>7} {:>6} {:>8} {:>15.3f} um {:>11.3f} um\n",
+                         emulator::to_string(s.switch_type), to_string(s.strategy), s.trajectory_samples,
+                         s.trajectory_failed, s.trajectory_outside, 1000.0 * s.trajectory_max_disagreement_mm,
+                         1000.0 * s.trajectory_max_tolerance_mm);
+    }
+  }
   return out;
 }
 
@@ -238,6 +253,7 @@ void write_summary_json(const std::filesystem::path& file, const StudyResult& re
   j["touch_probe_available"] = result.touch_probe_available;
   // Virtual time of every cycle (a sum over the rows). How long the run took
   // on this machine is timing.json's: it differs from run to run.
+  j["trajectory_sample"] = result.options.trajectory_sample;
   j["simulated_s"] = result.simulated_s;
   nlohmann::json blocks = nlohmann::json::array();
   for (const Summary& s : result.summaries) {
@@ -268,6 +284,13 @@ void write_summary_json(const std::filesystem::path& file, const StudyResult& re
     b["tool_error_mm_per_point"] = points;
     b["neighbour_pulse_axes"] = s.neighbour_pulse;
     b["index_warnings"] = s.index_warnings;
+    if (result.options.trajectory_sample > 0) {
+      b["trajectory_check"] = {{"sampled_cycles", s.trajectory_samples},
+                               {"failed", s.trajectory_failed},
+                               {"outside_tolerance", s.trajectory_outside},
+                               {"max_disagreement_um", 1000.0 * s.trajectory_max_disagreement_mm},
+                               {"tolerance_um", 1000.0 * s.trajectory_max_tolerance_mm}};
+    }
     const double gain = improvement_over_switch_only(result, s.switch_type, s.strategy);
     if (!std::isnan(gain) && s.strategy != Strategy::SwitchOnly)
       b["improvement_over_switch_only"] = gain;
@@ -524,14 +547,8 @@ std::string write_plots(const std::filesystem::path& dir, const StudyResult& res
           "'hazard.dat' using 1:3 with lines dashtype 2 lw 2 lc rgb '#1b9e77' title 'master warned (index_distance)'\n";
   }
   gp.close();
-  if (!gnuplot_on_path()) {
-    return fmt::format("gnuplot not found: wrote {}; install gnuplot-nox (cmake/install-deps.sh) and run "
-                       "'cd {} && gnuplot plots.gp'",
-                       (dir / "plots.gp").string(), dir.string());
-  }
-  const std::string command = fmt::format("cd '{}' && gnuplot plots.gp", dir.string());
-  if (std::system(command.c_str()) != 0)  // NOLINT: our own folder name
-    return fmt::format("gnuplot failed on {}; run '{}' to see why", (dir / "plots.gp").string(), command);
+  if (const auto error = master::run_gnuplot("plots.gp", dir))
+    return *error;
   return fmt::format("plots: {}/{}error_<strategy>.png{} (gnuplot)", dir.string(),
                      any ? "tool_error.png, spread.png, " : "", hazard ? ", hazard.png" : "");
 }

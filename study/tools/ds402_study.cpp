@@ -1,8 +1,8 @@
 // ds402-study: the accuracy study of issue 7 (study/include/study/accuracy_study.hpp).
 //
 //   ds402-study [--cycles N] [--seed S] [--switch micro_switch,...] [--strategy switch_only,...]
-//               [--hazard-steps N] [--hazard-homings N] [--threads N] [--min-wake-ms MS]
-//               [--config FILE] [--out DIR] [--no-plots] [--shard I/N | --shard env/N]
+//               [--hazard-steps N] [--hazard-homings N] [--trajectory-sample K] [--threads N]
+//               [--min-wake-ms MS] [--config FILE] [--out DIR] [--no-plots] [--shard I/N | --shard env/N]
 //   ds402-study merge DIR... --out DIR [--no-plots]
 //
 // Writes DIR/manifest.json, robot.toml (the configuration it read), the rows
@@ -153,6 +153,11 @@ int run(RunArguments& args) {
   const int homings = hazard_options ? study::hazard_homings_total(*hazard_options) : 0;
   manifest.hazard_homings = study::IndexRange{0, homings};
   if (!args.shard.empty()) {
+    // The cross-check's measurements are not among the rows a merge reads, so
+    // a merged report could not show them.
+    if (options.trajectory_sample > 0)
+      throw BadInput("--trajectory-sample cannot be combined with --shard (the rows a merge reads do not carry "
+                     "the cross-check): run the cross-check in one unsharded run");
     const study::Shard shard = study::parse_shard(args.shard);
     manifest.cycles = study::shard_range(shard, options.cycles);
     manifest.hazard_homings = study::shard_range(shard, homings);
@@ -275,6 +280,10 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(0, 10'000));
   app.add_option("--hazard-homings", args.hazard.homings, "homings per switch position")
       ->capture_default_str()->check(CLI::Range(1, 100'000));
+  app.add_option("--trajectory-sample", args.options.trajectory_sample,
+                 "cross-check: for K cycles of each block (every cycles/K-th) also run the trajectory over the bus "
+                 "and compare its measured tool error with the formula (0: off)")
+      ->capture_default_str()->check(CLI::Range(0, 1'000'000));
   app.add_option("--threads", args.options.threads, "worker threads (default: the cores, hardware_concurrency)")
       ->capture_default_str()->check(CLI::Range(1U, std::numeric_limits<unsigned>::max()));
   app.add_option("--min-wake-ms", min_wake_ms,
