@@ -56,6 +56,14 @@ class BusCategory final : public std::error_category {
         return "no ipc: hub is running on this socket";
       case BusErrc::InvalidUri:
         return "invalid bus URI";
+      case BusErrc::UnsafeFolder:
+        return "the ipc: socket folder is not safe (another user's, or writable by others)";
+      case BusErrc::PeerRefused:
+        return "the ipc: peer runs as another user, and the bus is not shared with it "
+               "(share it with a group: ipc:NAME?group=GROUP)";
+      case BusErrc::HubFull:
+        return "the ipc: hub is full and refused the connection (raise its limit: "
+               "`ds402-can hub --max-clients N`, `ds402-drive-emulator --hub-max-clients N`)";
     }
     return "unknown bus error " + std::to_string(value);
   }

@@ -20,15 +20,18 @@ namespace {
 constexpr std::string_view kForms =
     "valid bus URIs:\n"
     "  vcan0, can0, socketcan:vcan0   Linux SocketCAN interface\n"
-    "  ipc:NAME                       userspace hub at ${DS402_IPC_DIR:-/tmp/ds402-ipc}/NAME.sock\n"
+    "  ipc:NAME                       userspace hub at NAME.sock in $DS402_IPC_DIR, else\n"
+    "                                 $XDG_RUNTIME_DIR/ds402-ipc, else /tmp/ds402-ipc-<uid>\n"
     "                                 (NAME: letters, digits, '_', '-', '.'; not starting with "
     "'.')\n"
     "  ipc:/absolute/path.sock        userspace hub at that socket path\n"
+    "  ipc:NAME?group=GROUP           an ipc: bus shared with the members of GROUP\n"
     "  sim:[?bitrate=N&drop=P&corrupt=P&delay=P&delay_max_us=N&seed=N]\n"
     "                                 in-memory bus on virtual time (inside one process only)";
 
 constexpr std::size_t kMaxInterfaceName = 15;  // IFNAMSIZ - 1
 constexpr std::size_t kMaxIpcName = 64;
+constexpr std::size_t kMaxGroupName = 32;  // useradd(8)
 constexpr std::size_t kMaxSocketPath = 107;  // sizeof(sockaddr_un::sun_path) - 1
 constexpr std::uint32_t kMaxBitrate = 8'000'000;
 
@@ -70,7 +73,33 @@ std::string parse_interface(std::string_view text, std::string_view name) {
   return std::string(name);
 }
 
+// The query of an ipc: URI: ?group=GROUP, nothing else.
+void parse_ipc_query(std::string_view text, std::string_view query, BusUri& uri) {
+  const auto eq = query.find('=');
+  const std::string_view key = query.substr(0, eq);
+  if (key != "group" || eq == std::string_view::npos) {
+    fail(text, fmt::format("unknown ipc: option '{}'; the one option is ?group=GROUP (share the "
+                           "bus with the members of GROUP)",
+                           query));
+  }
+  const std::string_view group = query.substr(eq + 1);
+  if (group.empty() || group.size() > kMaxGroupName || group.front() == '-') {
+    fail(text, fmt::format("group name '{}' must be 1..{} characters, not starting with '-'",
+                           group, kMaxGroupName));
+  }
+  if (const auto c = first_bad_char(group)) {
+    fail(text, fmt::format("group name '{}' contains {}; a group name is letters, digits, '_', "
+                           "'-' and '.'",
+                           group, printable(*c)));
+  }
+  uri.ipc_access.group = std::string(group);
+}
+
 void parse_ipc(std::string_view text, std::string_view rest, BusUri& uri) {
+  if (const auto q = rest.find('?'); q != std::string_view::npos) {
+    parse_ipc_query(text, rest.substr(q + 1), uri);
+    rest = rest.substr(0, q);
+  }
   if (rest.empty())
     fail(text, "ipc: needs a NAME or an absolute socket path (e.g. ipc:ds402)");
   if (rest.front() == '/') {
@@ -214,7 +243,8 @@ std::string BusUri::to_string() const {
     case Kind::SocketCan:
       return "socketcan:" + interface;
     case Kind::Ipc:
-      return "ipc:" + ipc_path;
+      return "ipc:" + ipc_path +
+             (ipc_access.group.empty() ? std::string() : "?group=" + ipc_access.group);
     case Kind::Sim: {
       const SimBusOptions defaults;
       std::string query;
@@ -242,8 +272,10 @@ std::string BusUri::to_string() const {
 }
 
 std::string BusUri::display() const {
-  if (kind == Kind::Ipc && !ipc_name.empty())
-    return "ipc:" + ipc_name;
+  if (kind == Kind::Ipc && !ipc_name.empty()) {
+    return "ipc:" + ipc_name +
+           (ipc_access.group.empty() ? std::string() : "?group=" + ipc_access.group);
+  }
   return to_string();
 }
 
@@ -257,7 +289,7 @@ std::unique_ptr<Bus> open_bus(const BusUri& uri, SimBus* sim) {
       return SocketCanBus::open(uri.interface);
     case BusUri::Kind::Ipc:
       try {
-        return IpcBus::connect(uri.ipc_path);
+        return IpcBus::connect(uri.ipc_path, uri.ipc_access);
       } catch (const std::system_error& e) {
         if (e.code() != make_error_code(BusErrc::HubNotRunning))
           throw;

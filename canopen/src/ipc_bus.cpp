@@ -38,8 +38,11 @@ bool is_disconnect(int error) {
 
 }  // namespace
 
-std::unique_ptr<IpcBus> IpcBus::connect(const std::string& socket_path) {
+std::unique_ptr<IpcBus> IpcBus::connect(const std::string& socket_path,
+                                        const IpcAccess& access) {
   const sockaddr_un address = ipc::socket_address(socket_path);
+  const ipc::PeerPolicy policy = ipc::PeerPolicy::resolve(access);
+  ipc::check_folder(std::filesystem::path(socket_path).parent_path().string(), policy);
   const int fd = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (fd < 0) {
     throw std::system_error(errno, std::generic_category(), "ipc: cannot create a socket");
@@ -77,6 +80,21 @@ std::unique_ptr<IpcBus> IpcBus::connect(const std::string& socket_path) {
         throw std::system_error(error, std::generic_category(),
                                 fmt::format("ipc: cannot connect to {}", socket_path));
     }
+  }
+  // The credentials are those of whoever called listen() on the path: the
+  // hub, or a process that took the path over.
+  const auto hub = ipc::peer_credentials(fd);
+  if (!hub || !policy.allows(hub->uid, hub->gid)) {
+    ::close(fd);
+    throw std::system_error(
+        make_error_code(BusErrc::PeerRefused),
+        fmt::format("ipc: refusing the hub at {}: it runs as {} (pid {}), and this bus is shared "
+                    "only with {}; another user may be impersonating the bus. Check who owns "
+                    "the socket and its folder, start your own hub, or share the bus with a "
+                    "group (ipc:NAME?group=GROUP)",
+                    socket_path,
+                    hub ? ipc::describe_uid(hub->uid) : std::string("an unknown user"),
+                    hub ? hub->pid : 0, policy.describe()));
   }
   return std::unique_ptr<IpcBus>(new IpcBus(fd, socket_path));
 }
@@ -155,6 +173,12 @@ void IpcBus::write_queued() {
 bool IpcBus::accept_packet(std::span<const std::uint8_t> packet, Frame& frame) {
   const auto decoded = linux_can::decode(packet);
   if (!decoded) {
+    if (const auto refusal = ipc::parse_refusal(packet)) {
+      // The hub's last word before it hangs up: say why, not just "disconnected".
+      refusal_ = refusal->text;
+      fail(refusal->kind == ipc::Refusal::Full ? BusErrc::HubFull : BusErrc::PeerRefused);
+      return false;
+    }
     // The hub forwards only well-formed packets; count rather than trust.
     ++counters_.rx_dropped;
     return false;

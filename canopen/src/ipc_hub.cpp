@@ -4,6 +4,7 @@
 #include <sched.h>
 #include <sys/epoll.h>
 #include <sys/eventfd.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -14,6 +15,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <deque>
 #include <filesystem>
 #include <mutex>
 #include <span>
@@ -93,10 +95,11 @@ struct Client {
   UniqueFd fd;
   int id = 0;
   int pid = 0;
-  // Bounded FIFO of packets waiting for the socket; allocated once, at accept.
-  std::vector<Slot> ring;
-  std::size_t head = 0;
-  std::size_t count = 0;
+  // The packets waiting for the socket, at most queue_limit. A deque grows in
+  // blocks as frames come and frees them as they leave, so an idle client holds
+  // one small block; a ring of queue_limit slots per client (300 KB zeroed at
+  // every accept) made a flood of connections cost gigabytes.
+  std::deque<Slot> queue;
   bool closed = false;     // hung up or thrown out; removed at the end of the round
   bool blocked = false;    // its socket is full: wait for EPOLLOUT before writing again
   bool out_armed = false;  // EPOLLOUT is in its epoll event mask
@@ -126,8 +129,12 @@ std::string packet_problem(const std::uint8_t* bytes, std::size_t size) {
   return {};
 }
 
-// Creates the missing folders of `dir`, each owner-only.
-void ensure_directory(const std::filesystem::path& dir) {
+// Creates the missing folders of `dir`, each owner-only; with a group, the
+// socket's own folder (the last) is opened to that group for search only
+// (0710), which is all a client needs to reach the socket in it. Then the
+// folder must pass ipc::check_folder, whoever created it.
+void ensure_directory(const std::filesystem::path& dir, const ipc::PeerPolicy& policy,
+                      spdlog::logger& log) {
   if (dir.empty()) return;
   std::filesystem::path partial;
   for (const auto& part : dir) {
@@ -137,13 +144,61 @@ void ensure_directory(const std::filesystem::path& dir) {
     if (::mkdir(partial.c_str(), 0700) != 0 && errno != EEXIST) {
       throw_errno(errno, fmt::format("ipc: cannot create the socket folder {}", partial.string()));
     }
+    if (partial == dir && policy.group() &&
+        (::chown(partial.c_str(), static_cast<uid_t>(-1), *policy.group()) != 0 ||
+         ::chmod(partial.c_str(), 0710) != 0)) {
+      throw_errno(errno, fmt::format("ipc: cannot give the socket folder {} to the group {}",
+                                     partial.string(), policy.group_name()));
+    }
   }
   struct stat st {};
   if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
     throw_errno(ENOTDIR,
                 fmt::format("ipc: {} is not a folder; set DS402_IPC_DIR to one", dir.string()));
   }
+  ipc::check_folder(dir.string(), policy);
+  if (policy.group() && !(st.st_gid == *policy.group() && (st.st_mode & 0010) != 0) &&
+      (st.st_mode & 0001) == 0) {
+    log.warn("ipc: the group {} cannot reach the socket: its folder {} is mode {:04o}, group {}; "
+             "`chgrp {} {}` and `chmod g+x {}`",
+             policy.group_name(), dir.string(), st.st_mode & 07777, st.st_gid,
+             policy.group_name(), dir.string(), dir.string());
+  }
 }
+
+// The soft RLIMIT_NOFILE raised to hold `clients` connections and the hub's
+// own descriptors; never above the hard limit (what is left is logged).
+void ensure_descriptors(std::size_t clients, spdlog::logger& log) {
+  constexpr rlim_t kOwnDescriptors = 64;  // the hub's, and its host program's
+  const rlim_t wanted = static_cast<rlim_t>(clients) + kOwnDescriptors;
+  rlimit limit{};
+  if (::getrlimit(RLIMIT_NOFILE, &limit) != 0 || limit.rlim_cur >= wanted) return;
+  const rlim_t before = limit.rlim_cur;
+  limit.rlim_cur = std::min(wanted, limit.rlim_max);
+  if (limit.rlim_cur > before && ::setrlimit(RLIMIT_NOFILE, &limit) == 0) {
+    log.info("ipc: raised the open-file limit from {} to {} for up to {} clients", before,
+             limit.rlim_cur, clients);
+  } else {
+    limit.rlim_cur = before;
+  }
+  if (limit.rlim_cur < wanted) {
+    log.warn("ipc: this process may open only {} files (hard limit {}), too few for {} clients: "
+             "clients beyond about {} are refused when the descriptors run out; raise `ulimit "
+             "-n` or lower the client limit",
+             limit.rlim_cur, limit.rlim_max, clients,
+             limit.rlim_cur > kOwnDescriptors ? limit.rlim_cur - kOwnDescriptors : 0);
+  }
+}
+
+// Refusals of one kind: the first of a burst is logged at once, the rest
+// summed and logged at most every kDropReportInterval.
+struct RefusalLog {
+  std::uint64_t total = 0;
+  std::uint64_t unreported = 0;
+  bool active = false;
+  SteadyClock::time_point last_report{};
+  SteadyClock::time_point last_refusal{};
+};
 
 }  // namespace
 
@@ -169,8 +224,12 @@ struct IpcHub::Impl {
   std::uint64_t dropped = 0;
   std::uint64_t bad_packets = 0;
   std::uint64_t connects = 0;
+  std::size_t live = 0;  // clients not closed
   bool accept_paused = false;
   SteadyClock::time_point now{};
+  ipc::PeerPolicy policy;
+  RefusalLog refused_full;
+  RefusalLog refused_peers;
 
   // Scratch space for recvmmsg / sendmmsg, reused every round.
   std::array<std::array<std::uint8_t, ipc::kReadBufferSize>, kBatch> rx_buffers{};
@@ -186,6 +245,8 @@ struct IpcHub::Impl {
   void serve();
   void handle(const epoll_event& event);
   void accept_clients();
+  void refuse(UniqueFd fd, ipc::Refusal kind, const std::string& why, RefusalLog& record,
+              const std::string& first_line);
   void read_from(Client& c);
   void deliver(const Client& sender, const std::uint8_t* bytes, std::size_t size);
   void drop(Client& c);
@@ -194,6 +255,7 @@ struct IpcHub::Impl {
   void set_listening(bool on);
   void close_client(Client& c, spdlog::level::level_enum level, const std::string& reason);
   void report_drops();
+  void report_refusals(RefusalLog& record, std::string_view what);
   int next_timeout_ms() const;
   void reap();
 };
@@ -205,7 +267,14 @@ IpcHub::Impl::Impl(Options o, std::shared_ptr<spdlog::logger> logger)
     throw std::invalid_argument(fmt::format("ipc hub: queue_limit {} is out of range 1..{}",
                                             options.queue_limit, kMaxQueueLimit));
   }
-  ensure_directory(std::filesystem::path(options.socket_path).parent_path());
+  if (options.max_clients == 0 || options.max_clients > kMaxQueueLimit) {
+    throw std::invalid_argument(fmt::format("ipc hub: a client limit of {} is out of range 1..{}",
+                                            options.max_clients, kMaxQueueLimit));
+  }
+  policy = ipc::PeerPolicy::resolve(options.access);
+  if (policy.group() && options.mode == 0600) options.mode = 0660;
+  ensure_directory(std::filesystem::path(options.socket_path).parent_path(), policy, *log);
+  ensure_descriptors(options.max_clients, *log);
   bind_socket();
   try {
     if (::listen(listen_fd.get(), SOMAXCONN) != 0) {
@@ -228,8 +297,9 @@ IpcHub::Impl::Impl(Options o, std::shared_ptr<spdlog::logger> logger)
     ::unlink(options.socket_path.c_str());
     throw;
   }
-  log->info("ipc: hub serving {} ({}), queue of {} frames per client", options.socket_path,
-            ipc::uri_of(options.socket_path), options.queue_limit);
+  log->info("ipc: hub serving {} ({}) for {}, up to {} clients, queue of {} frames per client",
+            options.socket_path, ipc::uri_of(options.socket_path), policy.describe(),
+            options.max_clients, options.queue_limit);
 }
 
 void IpcHub::Impl::bind_socket() {
@@ -273,7 +343,8 @@ void IpcHub::Impl::bind_socket() {
   // The permissions are set before listen(): until then every connect is
   // refused, so no one gets in through the umask's wider mode.
   struct stat st {};
-  if (::chmod(path.c_str(), static_cast<mode_t>(options.mode)) != 0 ||
+  if ((policy.group() && ::chown(path.c_str(), static_cast<uid_t>(-1), *policy.group()) != 0) ||
+      ::chmod(path.c_str(), static_cast<mode_t>(options.mode)) != 0 ||
       ::stat(path.c_str(), &st) != 0) {
     const int error = errno;
     ::unlink(path.c_str());
@@ -330,10 +401,12 @@ void IpcHub::Impl::serve() {
     // Writing after every read of the round lets each sendmmsg carry what the
     // whole round queued for that client.
     for (auto& c : clients) {
-      if (!c->closed && !c->blocked && c->count > 0) flush(*c);
+      if (!c->closed && !c->blocked && !c->queue.empty()) flush(*c);
       if (!c->closed) update_events(*c);
     }
     report_drops();
+    report_refusals(refused_full, "the hub is full");
+    report_refusals(refused_peers, "their user may not use this bus");
     reap();
   }
 }
@@ -357,7 +430,9 @@ void IpcHub::Impl::handle(const epoll_event& event) {
 }
 
 void IpcHub::Impl::accept_clients() {
-  for (;;) {
+  // At most kAcceptsPerRound: the listening socket is level-triggered, so the
+  // rest come next round, after this round's frames have been forwarded.
+  for (std::size_t accepted = 0; accepted < kAcceptsPerRound; ++accepted) {
     UniqueFd fd(::accept4(listen_fd.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));
     if (fd.get() < 0) {
       if (errno == EINTR || errno == ECONNABORTED) continue;
@@ -369,17 +444,42 @@ void IpcHub::Impl::accept_clients() {
       set_listening(false);
       return;
     }
+    const auto cred = ipc::peer_credentials(fd.get());
+    if (!cred || !policy.allows(cred->uid, cred->gid)) {
+      const std::string who = cred ? fmt::format("{} (pid {})", ipc::describe_uid(cred->uid),
+                                                 cred->pid)
+                                   : std::string("a process the kernel gave no credentials for");
+      refuse(std::move(fd), ipc::Refusal::Peer,
+             fmt::format("the hub at {} serves only {}, and this client runs as {}; run it as "
+                         "that user, or share the bus with a group: ipc:NAME?group=GROUP on "
+                         "the hub and its clients",
+                         options.socket_path, policy.describe(),
+                         cred ? ipc::describe_uid(cred->uid) : std::string("an unknown user")),
+             refused_peers,
+             fmt::format("ipc: refused a client run by {}: the hub serves only {} (share the bus "
+                         "with a group: ipc:NAME?group=GROUP)",
+                         who, policy.describe()));
+      continue;
+    }
+    if (live >= options.max_clients) {
+      refuse(std::move(fd), ipc::Refusal::Full,
+             fmt::format("the hub at {} serves its limit of {} clients; raise it "
+                         "(`ds402-can hub --max-clients N`, `ds402-drive-emulator "
+                         "--hub-max-clients N`) or close clients you do not need",
+                         options.socket_path, options.max_clients),
+             refused_full,
+             fmt::format("ipc: the hub is full ({} clients): refusing new connections; raise "
+                         "the limit with `ds402-can hub --max-clients N` or "
+                         "`ds402-drive-emulator --hub-max-clients N`",
+                         options.max_clients));
+      continue;
+    }
     const int size = kClientSendBuffer;
     ::setsockopt(fd.get(), SOL_SOCKET, SO_SNDBUF, &size, sizeof size);
-    ucred cred{};
-    socklen_t len = sizeof cred;
-    const int pid =
-        ::getsockopt(fd.get(), SOL_SOCKET, SO_PEERCRED, &cred, &len) == 0 ? cred.pid : 0;
 
     auto c = std::make_unique<Client>();
     c->id = next_id++;
-    c->pid = pid;
-    c->ring.resize(options.queue_limit);
+    c->pid = cred->pid;
     epoll_event ev{};
     ev.events = EPOLLIN | EPOLLRDHUP;
     ev.data.ptr = c.get();
@@ -389,9 +489,44 @@ void IpcHub::Impl::accept_clients() {
     }
     c->fd = std::move(fd);
     ++connects;
+    ++live;
     log->info("ipc: {} connected", c->name());
     clients.push_back(std::move(c));
   }
+}
+
+void IpcHub::Impl::refuse(UniqueFd fd, ipc::Refusal kind, const std::string& why,
+                          RefusalLog& record, const std::string& first_line) {
+  // The reason, as one packet a frame-only client discards for its size, then
+  // the hang-up (the UniqueFd closes). A client already gone gets nothing.
+  const std::string packet = ipc::refusal_packet(kind, why);
+  [[maybe_unused]] const auto sent =
+      ::send(fd.get(), packet.data(), packet.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
+  ++record.total;
+  // A burst is refusals less than a report interval apart; a new one starts
+  // with a line of its own.
+  if (record.active && now - record.last_refusal < kDropReportInterval) {
+    ++record.unreported;
+  } else {
+    record.active = true;
+    record.unreported = 0;
+    record.last_report = now;
+    log->warn("{}", first_line);
+  }
+  record.last_refusal = now;
+}
+
+void IpcHub::Impl::report_refusals(RefusalLog& record, std::string_view what) {
+  if (!record.active || now - record.last_report < kDropReportInterval) return;
+  if (record.unreported > 0) {
+    log->warn("ipc: refused {} more connections in the last {} s ({}; {} in all)",
+              record.unreported,
+              std::chrono::duration_cast<std::chrono::seconds>(now - record.last_report).count(),
+              what, record.total);
+  }
+  record.unreported = 0;
+  record.last_report = now;
+  if (now - record.last_refusal >= kDropReportInterval) record.active = false;  // the burst is over
 }
 
 void IpcHub::Impl::read_from(Client& c) {
@@ -445,14 +580,13 @@ void IpcHub::Impl::deliver(const Client& sender, const std::uint8_t* bytes, std:
   for (auto& up : clients) {
     Client& r = *up;
     if (&r == &sender || r.closed) continue;
-    if (r.count == r.ring.size()) {
+    if (r.queue.size() >= options.queue_limit) {
       drop(r);
       continue;
     }
-    Slot& slot = r.ring[(r.head + r.count) % r.ring.size()];
+    Slot& slot = r.queue.emplace_back();
     std::memcpy(slot.bytes.data(), bytes, size);
     slot.size = static_cast<std::uint8_t>(size);
-    ++r.count;
   }
 }
 
@@ -472,11 +606,10 @@ void IpcHub::Impl::drop(Client& c) {
 }
 
 void IpcHub::Impl::flush(Client& c) {
-  const std::size_t capacity = c.ring.size();
-  while (c.count > 0) {
-    const std::size_t n = std::min(c.count, kBatch);
+  while (!c.queue.empty()) {
+    const std::size_t n = std::min(c.queue.size(), kBatch);
     for (std::size_t i = 0; i < n; ++i) {
-      Slot& slot = c.ring[(c.head + i) % capacity];
+      Slot& slot = c.queue[i];
       tx_iov[i] = {slot.bytes.data(), slot.size};
       tx_msgs[i] = {};
       tx_msgs[i].msg_hdr.msg_iov = &tx_iov[i];
@@ -497,8 +630,7 @@ void IpcHub::Impl::flush(Client& c) {
       return;
     }
     const auto done = static_cast<std::size_t>(sent);
-    c.head = (c.head + done) % capacity;
-    c.count -= done;
+    c.queue.erase(c.queue.begin(), c.queue.begin() + static_cast<std::ptrdiff_t>(done));
     c.frames_out += done;
     if (done < n) {  // the socket filled up part way
       c.blocked = true;
@@ -533,6 +665,7 @@ void IpcHub::Impl::close_client(Client& c, spdlog::level::level_enum level,
   ::epoll_ctl(epoll_fd.get(), EPOLL_CTL_DEL, c.fd.get(), nullptr);
   c.fd.reset();
   c.closed = true;
+  --live;
   log->log(level, "ipc: {} disconnected{}{} (frames written {}, received {}, lost {})", c.name(),
            reason.empty() ? "" : ": ", reason, c.frames_in, c.frames_out, c.dropped);
   if (accept_paused) set_listening(true);
@@ -553,6 +686,14 @@ int IpcHub::Impl::next_timeout_ms() const {
   for (const auto& c : clients) {
     if (c->closed || c->unreported == 0) continue;
     const auto due = c->last_report + kDropReportInterval - SteadyClock::now();
+    const auto ms =
+        std::max<std::int64_t>(0, std::chrono::ceil<std::chrono::milliseconds>(due).count());
+    const int t = static_cast<int>(std::min<std::int64_t>(ms, 60'000));
+    timeout = timeout < 0 ? t : std::min(timeout, t);
+  }
+  for (const RefusalLog* record : {&refused_full, &refused_peers}) {
+    if (!record->active) continue;
+    const auto due = record->last_report + kDropReportInterval - SteadyClock::now();
     const auto ms =
         std::max<std::int64_t>(0, std::chrono::ceil<std::chrono::milliseconds>(due).count());
     const int t = static_cast<int>(std::min<std::int64_t>(ms, 60'000));
@@ -606,9 +747,11 @@ IpcHubStats IpcHub::stats() const {
   s.dropped = impl_->dropped;
   s.bad_packets = impl_->bad_packets;
   s.connects = impl_->connects;
+  s.refused_full = impl_->refused_full.total;
+  s.refused_peers = impl_->refused_peers.total;
   for (const auto& c : impl_->clients) {
     if (c->closed) continue;
-    s.clients.push_back({c->id, c->pid, c->frames_in, c->frames_out, c->dropped, c->count});
+    s.clients.push_back({c->id, c->pid, c->frames_in, c->frames_out, c->dropped, c->queue.size()});
   }
   return s;
 }
@@ -621,13 +764,11 @@ bool IpcHub::is_serving(const std::string& socket_path) {
   return ipc::probe(socket_path) == 0;
 }
 
-std::unique_ptr<IpcHub> IpcHub::serve_if_absent(const std::string& socket_path,
+std::unique_ptr<IpcHub> IpcHub::serve_if_absent(Options options,
                                                 std::shared_ptr<spdlog::logger> logger) {
-  if (is_serving(socket_path)) return nullptr;
+  if (is_serving(options.socket_path)) return nullptr;
   std::unique_ptr<IpcHub> hub;
   try {
-    Options options;
-    options.socket_path = socket_path;
     hub = std::make_unique<IpcHub>(std::move(options), std::move(logger));
   } catch (const std::system_error& e) {
     // Another process won the race to bind the path: it serves, we need not.

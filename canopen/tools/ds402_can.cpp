@@ -5,7 +5,7 @@
 //                  [-n COUNT] [-T MSECS | --timeout SEC]
 //   ds402-can send URI ID#DATA [ID#DATA ...]
 //   ds402-can play FILE URI [-l N|i] [-t] [-g MSECS] [-v]
-//   ds402-can hub  ipc:NAME
+//   ds402-can hub  ipc:NAME [--max-clients N]
 //   ds402-can socketcand URI [--listen 127.0.0.1:29536]
 //
 // Exit codes: 0 done, 1 a file could not be written, 2 bad arguments, 3 bus error.
@@ -405,7 +405,7 @@ int run_send(const SendOptions& o) {
   return kOk;
 }
 
-int run_hub(const std::string& text) {
+int run_hub(const std::string& text, std::size_t max_clients) {
   BusUri uri;
   try {
     uri = BusUri::parse(text);
@@ -420,7 +420,11 @@ int run_hub(const std::string& text) {
   }
   auto logger = spdlog::stderr_color_mt("hub");
   try {
-    IpcHub hub(IpcHub::Options{uri.ipc_path}, logger);
+    IpcHub::Options options;
+    options.socket_path = uri.ipc_path;
+    options.max_clients = max_clients;
+    options.access = uri.ipc_access;
+    IpcHub hub(std::move(options), logger);
     g_hub = &hub;
     install_signal_handlers();
     std::printf("ds402-can hub: listening on %s (%s)\n", hub.socket_path().c_str(),
@@ -435,6 +439,10 @@ int run_hub(const std::string& text) {
     g_hub = nullptr;
     error(fmt::format("hub on {}: {}", uri.display(), e.what()));
     return kBusError;
+  } catch (const std::invalid_argument& e) {
+    g_hub = nullptr;
+    error(fmt::format("hub on {}: {}", uri.display(), e.what()));
+    return kBadArguments;
   }
   return kOk;
 }
@@ -632,8 +640,14 @@ int main(int argc, char** argv) {
                              "HOST:PORT to listen on (default loopback 127.0.0.1:29536; port 0: any free)");
 
   std::string hub_uri;
+  std::size_t hub_max_clients = IpcHub::kDefaultMaxClients;
   auto* hub = app.add_subcommand("hub", "Serve an ipc: bus until SIGINT / SIGTERM.");
-  hub->add_option("uri", hub_uri, "ipc:NAME or ipc:/absolute/path.sock")->required();
+  hub->add_option("uri", hub_uri, "ipc:NAME or ipc:/absolute/path.sock (?group=GROUP: shared with a group)")
+      ->required();
+  hub->add_option("--max-clients", hub_max_clients,
+                  "clients served at once; one more is refused with a message that names this option")
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 20))
+      ->capture_default_str();
 
   try {
     app.parse(argc, argv);
@@ -648,7 +662,7 @@ int main(int argc, char** argv) {
     if (send->parsed())
       return run_send(send_options);
     if (hub->parsed())
-      return run_hub(hub_uri);
+      return run_hub(hub_uri, hub_max_clients);
     if (play->parsed())
       return run_play(play_options);
     if (socketcand_cmd->parsed())

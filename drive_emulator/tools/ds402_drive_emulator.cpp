@@ -4,7 +4,7 @@
 //
 //   ds402-drive-emulator [--bus URI] [--nodes SET] [--config FILE] [--seed N]
 //                        [--time-scale X] [--store-dir DIR] [--no-truth]
-//                        [--log-level LEVEL]
+//                        [--hub-max-clients N] [--log-level LEVEL]
 //   ds402-drive-emulator --write-eds FILE [--node N] [--config FILE] [--no-truth]
 //
 // --write-eds writes the EDS of node N (default 1) as a freshly powered-on
@@ -13,7 +13,8 @@
 //
 // Bus: --bus, else the configuration's [bus] uri, else vcan0 when that
 // interface is up, else ipc:ds402. On ipc: the emulator serves the hub itself
-// when none is running (${DS402_IPC_DIR:-/tmp/ds402-ipc}/NAME.sock).
+// when none is running (NAME.sock in canopen::ipc_directory()), for at most
+// --hub-max-clients clients.
 //
 // Configuration: --config, else examples/robot.toml: first the installed copy
 // <prefix>/share/ds402/robot.toml next to the program's <prefix>/bin, then the
@@ -103,6 +104,7 @@ struct Options {
   std::uint64_t seed = 1;
   double time_scale = 1.0;
   bool no_truth = false;
+  std::size_t hub_max_clients = canopen::IpcHub::kDefaultMaxClients;
   std::string log_level = "info";
 };
 
@@ -234,7 +236,14 @@ int run(const Options& o) {
   std::unique_ptr<canopen::IpcHub> hub;
   if (uri.kind == canopen::BusUri::Kind::Ipc) {
     try {
-      hub = canopen::IpcHub::serve_if_absent(uri.ipc_path, log);
+      canopen::IpcHub::Options hub_options;
+      hub_options.socket_path = uri.ipc_path;
+      hub_options.max_clients = o.hub_max_clients;
+      hub_options.access = uri.ipc_access;
+      hub = canopen::IpcHub::serve_if_absent(std::move(hub_options), log);
+    } catch (const std::invalid_argument& e) {
+      error(fmt::format("--bus {}: {}", uri.display(), e.what()));
+      return kBadArguments;
     } catch (const std::system_error& e) {
       error(fmt::format("cannot serve the ipc: hub at {}: {}; check DS402_IPC_DIR and the folder's permissions, "
                         "or start a hub with `ds402-can hub {}`",
@@ -352,6 +361,11 @@ int main(int argc, char** argv) {
   app.add_flag("--no-truth", o.no_truth,
                "leave out 0x4000 \"Simulation only: axis truth\" (true angle, homing error): the drives then "
                "look like real ones on the bus, and their EDS has no such object");
+  app.add_option("--hub-max-clients", o.hub_max_clients,
+                 "on ipc:, when the emulator serves the hub: clients it serves at once (one more is refused "
+                 "with a message that names this option)")
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 20))
+      ->capture_default_str();
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error or off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();

@@ -10,7 +10,8 @@
  *                  vcan0 if that interface is up, else ipc:ds402)
  *   DS402_CONFIG   the robot configuration (default: the installed
  *                  share/ds402/robot.toml, else the source tree's examples/robot.toml)
- *   DS402_IPC_DIR  where ipc:NAME sockets live (default /tmp/ds402-ipc)
+ *   DS402_IPC_DIR  where ipc:NAME sockets live (default $XDG_RUNTIME_DIR/ds402-ipc,
+ *                  else /tmp/ds402-ipc-<uid>)
  * On the first call it starts one background thread that listens to the
  * drives' TPDO1 (statusword, mode) and TPDO2 (statusword, position actual
  * value 0x6064) and answers every call from that image, without an SDO round

@@ -6,17 +6,28 @@ an AF_UNIX SOCK_SEQPACKET socket; each packet is exactly one Linux
 in <linux/can.h>, in the host's byte order. The hub delivers every frame to
 every other client in one order and never echoes a frame to its sender.
 
-Socket path rules, the same as the C++ side (canopen/src/bus_uri.cpp):
-``ipc:NAME`` is ``${DS402_IPC_DIR:-/tmp/ds402-ipc}/NAME.sock`` (NAME: letters,
-digits, '_', '-', '.', not starting with '.', at most 64 characters);
-``ipc:/absolute/path.sock`` names the socket directly. A Unix socket path holds
-at most 107 bytes.
+Socket path rules, the same as the C++ side (canopen/src/bus_uri.cpp,
+canopen/include/canopen/ipc_access.hpp): ``ipc:NAME`` is ``NAME.sock`` in the
+ipc folder (NAME: letters, digits, '_', '-', '.', not starting with '.', at most
+64 characters): ``$DS402_IPC_DIR`` if set, else ``$XDG_RUNTIME_DIR/ds402-ipc``
+when XDG_RUNTIME_DIR is a folder of this user's that nobody else may enter,
+else ``/tmp/ds402-ipc-<uid>``. ``ipc:/absolute/path.sock`` names the socket
+directly. A Unix socket path holds at most 107 bytes. ``?group=GROUP`` after
+either shares the bus with the members of GROUP.
+
+Who is at the other end, checked as the C++ client does: the socket's folder
+must not be changeable by another user (owned by this user, not writable by
+group or others; a sticky folder of root's such as /tmp is accepted), and the
+hub must run as this user (SO_PEERCRED), or as a member of the ?group=.
 """
 
 import glob
+import grp
 import os
+import pwd
 import select
 import socket
+import stat
 import struct
 import time
 from typing import List, Optional, Tuple
@@ -41,21 +52,107 @@ CANFD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
 # can_id, len, (__pad | flags), __res0, (len8_dlc | __res1), data
 _HEADER = struct.Struct("=IBBBB")
 
-_DEFAULT_DIR = "/tmp/ds402-ipc"
 _MAX_NAME = 64
+_MAX_GROUP = 32
 _MAX_SOCKET_PATH = 107  # sizeof(sockaddr_un::sun_path) - 1
 _FORMS = (
-    "use ipc:NAME (the socket ${DS402_IPC_DIR:-/tmp/ds402-ipc}/NAME.sock; NAME is letters, "
-    "digits, '_', '-', '.', not starting with '.') or ipc:/absolute/path.sock"
+    "use ipc:NAME (the socket NAME.sock in $DS402_IPC_DIR, else $XDG_RUNTIME_DIR/ds402-ipc, else "
+    "/tmp/ds402-ipc-<uid>; NAME is letters, digits, '_', '-', '.', not starting with '.') or "
+    "ipc:/absolute/path.sock, either with ?group=GROUP to share the bus with a group"
 )
+# What a hub that will not serve a client sends before it hangs up (never 16 or 72 bytes).
+_REFUSAL_PREFIX = b"ds402-ipc refused ("
+_READ_SIZE = 512
 
 
-def ipc_directory() -> str:
-    """The folder of ipc:NAME sockets: $DS402_IPC_DIR if set and not empty."""
-    directory = os.environ.get("DS402_IPC_DIR") or _DEFAULT_DIR
+def _strip(directory: str) -> str:
     while len(directory) > 1 and directory.endswith("/"):
         directory = directory[:-1]
     return directory
+
+
+def _usable_runtime_dir(directory: Optional[str]) -> bool:
+    """XDG Base Directory specification: the user's own, mode 0700."""
+    if not directory or not directory.startswith("/"):
+        return False
+    try:
+        st = os.stat(directory)
+    except OSError:
+        return False
+    return stat.S_ISDIR(st.st_mode) and st.st_uid == os.geteuid() and (st.st_mode & 0o077) == 0
+
+
+def ipc_directory() -> str:
+    """The folder of ipc:NAME sockets, as the C++ side's canopen::ipc_directory()."""
+    if os.environ.get("DS402_IPC_DIR"):
+        return _strip(os.environ["DS402_IPC_DIR"])
+    runtime = os.environ.get("XDG_RUNTIME_DIR")
+    if _usable_runtime_dir(runtime):
+        return _strip(runtime) + "/ds402-ipc"
+    return f"/tmp/ds402-ipc-{os.geteuid()}"
+
+
+def _describe_uid(uid: int) -> str:
+    try:
+        return f"uid {uid} ({pwd.getpwuid(uid).pw_name})"
+    except KeyError:
+        return f"uid {uid}"
+
+
+class _Policy:
+    """Who may be at the other end: this user, or the members of one group."""
+
+    def __init__(self, group: Optional[str]):
+        self.uid = os.geteuid()
+        self.group = group
+        self.gid = None
+        self.members = set()
+        if group:
+            try:
+                entry = grp.getgrnam(group)
+            except KeyError:
+                raise ValueError(f"?group={group}: there is no such group; name an existing group, "
+                                 "or leave ?group= out to keep the bus to your own user") from None
+            self.gid = entry.gr_gid
+            for name in entry.gr_mem:
+                try:
+                    self.members.add(pwd.getpwnam(name).pw_uid)
+                except KeyError:
+                    pass
+
+    def allows(self, uid: int, gid: int) -> bool:
+        return uid == self.uid or (self.gid is not None and (gid == self.gid or uid in self.members))
+
+    def allows_owner(self, uid: int) -> bool:
+        return uid == self.uid or uid in self.members
+
+    def describe(self) -> str:
+        if self.gid is None:
+            return "the user " + _describe_uid(self.uid)
+        return f"the user {_describe_uid(self.uid)} and the group {self.group} (gid {self.gid})"
+
+
+def check_folder(directory: str, policy: _Policy) -> None:
+    """Raises ValueError unless only allowed users can change `directory` (see the module doc)."""
+    try:
+        st = os.stat(directory)
+    except OSError:
+        return  # missing: connect() says so
+    if not stat.S_ISDIR(st.st_mode):
+        raise ValueError(f"the socket folder {directory} is not a folder")
+    mode = st.st_mode & 0o7777
+    if st.st_uid == 0 and st.st_mode & stat.S_ISVTX:
+        return
+    if not policy.allows_owner(st.st_uid):
+        raise ValueError(f"refusing the socket folder {directory}: it belongs to "
+                         f"{_describe_uid(st.st_uid)}, not to {policy.describe()}; whoever owns it "
+                         "can replace the bus's socket. Remove it or set DS402_IPC_DIR to a folder "
+                         "of yours")
+    writable = mode & (0o002 if policy.gid is not None and st.st_gid == policy.gid else 0o022)
+    if writable:
+        raise ValueError(f"refusing the socket folder {directory}: its mode is {mode:04o}, "
+                         "writable by others, so another user could replace the bus's socket; "
+                         f"`chmod go-w {directory}`, or set DS402_IPC_DIR to a folder of yours")
 
 
 def _bad(channel: str, what: str) -> ValueError:
@@ -67,9 +164,31 @@ def socket_path(channel: str) -> str:
 
     Raises ValueError saying what is wrong with the channel.
     """
+    return parse_channel(channel)[0]
+
+
+def parse_channel(channel: str) -> Tuple[str, Optional[str]]:
+    """The socket path and the ?group= (None without one) of an ipc: channel.
+
+    Raises ValueError saying what is wrong with the channel.
+    """
     if not isinstance(channel, str) or not channel:
         raise _bad(str(channel), "the channel is empty")
     rest = channel[4:] if channel.startswith("ipc:") else channel
+    group = None
+    if "?" in rest:
+        rest, query = rest.split("?", 1)
+        key, eq, group = query.partition("=")
+        if key != "group" or not eq:
+            raise _bad(channel, f"unknown option {query!r}; the one option is ?group=GROUP")
+        if not group or len(group) > _MAX_GROUP or group.startswith("-") or not all(
+                c.isascii() and (c.isalnum() or c in "_-.") for c in group):
+            raise _bad(channel, f"group name {group!r} is not 1..{_MAX_GROUP} letters, digits, "
+                                "'_', '-', '.' (not starting with '-')")
+    return _path_of(channel, rest), group
+
+
+def _path_of(channel: str, rest: str) -> str:
     if not rest:
         raise _bad(channel, "ipc: needs a NAME or an absolute socket path")
     if rest.startswith("/"):
@@ -177,7 +296,9 @@ class Ds402IpcBus(can.BusABC):
 
     def __init__(self, channel: str = "ipc:ds402", can_filters=None, **kwargs):
         try:
-            self._path = socket_path(channel)
+            self._path, group = parse_channel(channel)
+            policy = _Policy(group)
+            check_folder(os.path.dirname(self._path) or "/", policy)
         except ValueError as e:
             raise can.CanInitializationError(str(e)) from None
         self._name = interface_name(self._path)
@@ -193,7 +314,18 @@ class Ds402IpcBus(can.BusABC):
         except OSError as e:
             self._socket.close()
             raise can.CanInitializationError(f"cannot connect to {self._path}: {e.strerror}") from None
+        # Whoever called listen() on the path: the hub, or a process that took it over.
+        pid, uid, gid = struct.unpack("3i", self._socket.getsockopt(
+            socket.SOL_SOCKET, socket.SO_PEERCRED, struct.calcsize("3i")))
+        if not policy.allows(uid, gid):
+            self._socket.close()
+            raise can.CanInitializationError(
+                f"refusing the hub at {self._path}: it runs as {_describe_uid(uid)} (pid {pid}), "
+                f"and this bus is shared only with {policy.describe()}; another user may be "
+                "impersonating the bus. Check who owns the socket and its folder, start your own "
+                "hub, or share the bus with a group (ipc:NAME?group=GROUP)")
         self._closed_by_hub = False
+        self._refusal = None
         self.channel_info = f"ds402 ipc: hub at {self._path}"
         super().__init__(channel=channel, can_filters=can_filters, **kwargs)
 
@@ -203,7 +335,7 @@ class Ds402IpcBus(can.BusABC):
 
     def _recv_internal(self, timeout: Optional[float]) -> Tuple[Optional[can.Message], bool]:
         if self._closed_by_hub:
-            raise can.CanOperationError(f"the hub at {self._path} went away")
+            raise can.CanOperationError(self._refusal or f"the hub at {self._path} went away")
         deadline = None if timeout is None else time.monotonic() + timeout
         while True:
             remaining = None if deadline is None else max(0.0, deadline - time.monotonic())
@@ -214,7 +346,7 @@ class Ds402IpcBus(can.BusABC):
             if not readable:
                 return None, False
             try:
-                packet = self._socket.recv(CANFD_MTU)
+                packet = self._socket.recv(_READ_SIZE)
             except OSError as e:
                 raise can.CanOperationError(f"receive on {self._path} failed: {e.strerror}") from None
             if not packet:  # SOCK_SEQPACKET: a zero-length read is the hub's hang-up
@@ -224,6 +356,10 @@ class Ds402IpcBus(can.BusABC):
             msg = decode(packet, time.time(), self._name)
             if msg is not None:
                 return msg, False
+            if packet.startswith(_REFUSAL_PREFIX):  # the hub's last word before it hangs up
+                self._closed_by_hub = True
+                self._refusal = packet.decode("utf-8", "replace")
+                raise can.CanOperationError(self._refusal)
             # A packet of another size is not a frame of the contract: skip it.
 
     def send(self, msg: can.Message, timeout: Optional[float] = None) -> None:

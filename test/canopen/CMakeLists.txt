@@ -12,6 +12,7 @@ ds402_test(NAME test_canopen LABEL canopen
     # transports and executors
     test_bus.cpp
     test_ipc.cpp
+    test_ipc_access.cpp
     test_ipc_send_batch.cpp
     test_socketcan_errors.cpp
     test_sim_bus.cpp

@@ -67,12 +67,15 @@ TEST_CASE("uri: SocketCAN interfaces, bare or with socketcan:", "[uri]") {
 TEST_CASE("uri: ipc:NAME resolves against DS402_IPC_DIR", "[uri]") {
   {
     IpcDirScope dir(nullptr);
+    ::unsetenv("XDG_RUNTIME_DIR");  // one TEST_CASE per process: nothing to restore
     const auto uri = BusUri::parse("ipc:ds402");
+    const std::string folder = "/tmp/ds402-ipc-" + std::to_string(::geteuid());
     CHECK(uri.kind == BusUri::Kind::Ipc);
-    CHECK(uri.ipc_path == "/tmp/ds402-ipc/ds402.sock");
+    CHECK(uri.ipc_path == folder + "/ds402.sock");
     CHECK(uri.ipc_name == "ds402");
-    CHECK(uri.to_string() == "ipc:/tmp/ds402-ipc/ds402.sock");
+    CHECK(uri.to_string() == "ipc:" + folder + "/ds402.sock");
     CHECK(uri.display() == "ipc:ds402");
+    CHECK(uri.ipc_access == IpcAccess{});
   }
   {
     IpcDirScope dir("/run/user/1000/buses");
@@ -87,6 +90,20 @@ TEST_CASE("uri: ipc:/absolute/path.sock names the socket directly", "[uri]") {
   CHECK(uri.ipc_name.empty());
   CHECK(uri.display() == "ipc:/var/run/ds402/bus.sock");
   CHECK(BusUri::parse(uri.to_string()) == uri);
+}
+
+TEST_CASE("uri: ?group=GROUP shares an ipc: bus with a group", "[uri]") {
+  IpcDirScope dir("/run/ds402");
+  const auto named = BusUri::parse("ipc:demo?group=robots");
+  CHECK(named.ipc_path == "/run/ds402/demo.sock");
+  CHECK(named.ipc_access.group == "robots");
+  CHECK(named.display() == "ipc:demo?group=robots");
+  CHECK(named.to_string() == "ipc:/run/ds402/demo.sock?group=robots");
+  CHECK(BusUri::parse(named.to_string()).ipc_access == named.ipc_access);
+  const auto path = BusUri::parse("ipc:/srv/bus.sock?group=cell_2.x-y");
+  CHECK(path.ipc_path == "/srv/bus.sock");
+  CHECK(path.ipc_access.group == "cell_2.x-y");
+  CHECK(BusUri::parse(path.to_string()) == path);
 }
 
 TEST_CASE("uri: sim: with and without query options", "[uri]") {
@@ -131,6 +148,12 @@ TEST_CASE("uri: bad URIs name the bad part and list the valid forms", "[uri]") {
       Case{"ipc:a/b", "contains '/'"},
       Case{"ipc:bus name", "contains ' '"},
       Case{"ipc:/tmp/", "names a directory"},
+      Case{"ipc:demo?grp=robots", "unknown ipc: option 'grp=robots'"},
+      Case{"ipc:demo?group", "unknown ipc: option 'group'"},
+      Case{"ipc:demo?group=", "must be 1..32 characters"},
+      Case{"ipc:demo?group=-x", "not starting with '-'"},
+      Case{"ipc:demo?group=a b", "contains ' '"},
+      Case{"ipc:/tmp/a.sock?group=aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa", "must be 1..32 characters"},
       Case{"sim:bitrate=500000", "as a query"},
       Case{"sim:?bitrate", "has no value"},
       Case{"sim:?bitrate=fast", "bitrate='fast' is not an unsigned integer"},
@@ -164,7 +187,8 @@ TEST_CASE("uri: bad URIs name the bad part and list the valid forms", "[uri]") {
 
 TEST_CASE("uri: the forms text lists every form", "[uri]") {
   const std::string forms(bus_uri_forms());
-  for (const char* form : {"vcan0", "socketcan:", "ipc:NAME", "DS402_IPC_DIR", "ipc:/absolute",
+  for (const char* form : {"vcan0", "socketcan:", "ipc:NAME", "DS402_IPC_DIR", "XDG_RUNTIME_DIR",
+                           "/tmp/ds402-ipc-<uid>", "?group=GROUP", "ipc:/absolute",
                            "sim:", "bitrate", "drop", "corrupt", "delay_max_us", "seed"}) {
     INFO(form);
     CHECK_THAT(forms, Catch::Contains(form));

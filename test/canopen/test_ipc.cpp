@@ -33,72 +33,23 @@
 #include "canopen/ipc_bus.hpp"
 #include "canopen/ipc_hub.hpp"
 #include "canopen/linux_can.hpp"
+#include "support/ipc_test_support.hpp"
 #include "support/test_sink.hpp"
 
 using namespace canopen;
 
 namespace {
 
-constexpr int kWaitMs = 10'000;  // a bound on every wait, far above what any needs
-
-// A fresh folder per test, removed with everything in it.
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern =
-        (std::filesystem::temp_directory_path() / "ds402-ipc-test-XXXXXX").string();
-    REQUIRE(::mkdtemp(pattern.data()) != nullptr);
-    path_ = pattern;
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    std::filesystem::remove_all(path_, ignored);
-  }
-  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
-  const std::filesystem::path& path() const { return path_; }
-
- private:
-  std::filesystem::path path_;
-};
-
-// Sets an environment variable for one scope.
-class ScopedEnv {
- public:
-  ScopedEnv(const char* name, const std::string& value) : name_(name) {
-    if (const char* old = std::getenv(name)) old_ = old;
-    ::setenv(name, value.c_str(), 1);
-  }
-  ~ScopedEnv() {
-    if (old_) {
-      ::setenv(name_, old_->c_str(), 1);
-    } else {
-      ::unsetenv(name_);
-    }
-  }
-
- private:
-  const char* name_;
-  std::optional<std::string> old_;
-};
+using test_support::receive_one;
+using test_support::ScopedEnv;
+using test_support::TempDir;
+using test_support::wait_for;
 
 IpcHub::Options hub_options(const std::string& path, std::size_t queue_limit = 4096) {
   IpcHub::Options o;
   o.socket_path = path;
   o.queue_limit = queue_limit;
   return o;
-}
-
-bool wait_for(int fd, short events) {
-  pollfd p{fd, events, 0};
-  return ::poll(&p, 1, kWaitMs) > 0;
-}
-
-// The next frame, waiting for it; nullopt on timeout or hang-up.
-std::optional<RxFrame> receive_one(IpcBus& bus) {
-  for (;;) {
-    if (auto rx = bus.receive()) return rx;
-    if (bus.error() || !wait_for(bus.fd(), POLLIN)) return std::nullopt;
-  }
 }
 
 std::vector<Frame> receive_n(IpcBus& bus, std::size_t n) {
@@ -624,23 +575,44 @@ TEST_CASE("ipc: the socket is owner-only, in a folder created owner-only", "[ipc
   CHECK((st.st_mode & 0777) == 0660);
 }
 
-TEST_CASE("ipc: the folder defaults to /tmp/ds402-ipc", "[ipc]") {
-  const char* old = std::getenv("DS402_IPC_DIR");
-  const std::optional<std::string> saved = old ? std::optional<std::string>(old) : std::nullopt;
-  ::unsetenv("DS402_IPC_DIR");
-  CHECK(ipc_directory() == "/tmp/ds402-ipc");
-  if (saved) ::setenv("DS402_IPC_DIR", saved->c_str(), 1);
+TEST_CASE("ipc: the folder is per user: $XDG_RUNTIME_DIR/ds402-ipc when usable, else /tmp/ds402-ipc-<uid>",
+          "[ipc]") {
+  TempDir runtime;  // mkdtemp: this user's, mode 0700, as XDG requires
+  const std::string per_uid = "/tmp/ds402-ipc-" + std::to_string(::geteuid());
+  {
+    const ScopedEnv no_dir("DS402_IPC_DIR", "");
+    {
+      const ScopedEnv xdg("XDG_RUNTIME_DIR", runtime.path().string() + "/");
+      CHECK(ipc_directory() == runtime.path().string() + "/ds402-ipc");
+      CHECK(ipc_directory_origin() == "XDG_RUNTIME_DIR");
+      // Others may enter it: not the user's private runtime folder, not used.
+      REQUIRE(::chmod(runtime.path().c_str(), 0755) == 0);
+      CHECK(ipc_directory() == per_uid);
+      CHECK(ipc_directory_origin() == "the default");
+    }
+    {
+      const ScopedEnv xdg("XDG_RUNTIME_DIR", "relative/run");
+      CHECK(ipc_directory() == per_uid);
+    }
+    {
+      const ScopedEnv xdg("XDG_RUNTIME_DIR", (runtime.path() / "missing").string());
+      CHECK(ipc_directory() == per_uid);
+    }
+  }
+  const ScopedEnv dir("DS402_IPC_DIR", runtime.path().string());
+  CHECK(ipc_directory() == runtime.path().string());
+  CHECK(ipc_directory_origin() == "DS402_IPC_DIR");
 }
 
 TEST_CASE("ipc: serve_if_absent serves once, and a second hub on the path is refused", "[ipc]") {
   TempDir dir;
   const std::string path = dir / "emu.sock";
   CHECK_FALSE(IpcHub::is_serving(path));
-  auto hub = IpcHub::serve_if_absent(path, test_support::null_logger());
+  auto hub = IpcHub::serve_if_absent(hub_options(path), test_support::null_logger());
   REQUIRE(hub);
   CHECK(IpcHub::is_serving(path));
   CHECK(hub->socket_path() == path);
-  CHECK(IpcHub::serve_if_absent(path, test_support::null_logger()) == nullptr);
+  CHECK(IpcHub::serve_if_absent(hub_options(path), test_support::null_logger()) == nullptr);
 
   try {
     IpcHub second(hub_options(path), test_support::null_logger());

@@ -94,3 +94,30 @@ add_test(NAME "e2e: ds402-master trajectory against ds402-drive-emulator over ip
 set_tests_properties("e2e: ds402-master trajectory against ds402-drive-emulator over ipc:" PROPERTIES
   LABELS e2e
   TIMEOUT 400)
+
+# Issue 20, the ipc: hub under load (python3, standard library only): home-all
+# while a process opens and closes 200 connections at a time (the hub limited
+# to 64 clients, so most are refused); the hub's memory with 1000 idle clients.
+add_test(NAME "e2e: ipc: home-all succeeds while a process churns connections to the hub"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/ipc_hub_churn.sh $<TARGET_FILE:ds402-can>
+    $<TARGET_FILE:ds402-drive-emulator> $<TARGET_FILE:ds402-master> ${PROJECT_SOURCE_DIR}/examples/robot.toml
+    ${DS402_DEBIAN_PYTHON})
+set_tests_properties("e2e: ipc: home-all succeeds while a process churns connections to the hub" PROPERTIES
+  LABELS e2e
+  TIMEOUT 180)
+add_test(NAME "e2e: ipc: the hub's memory with 1000 idle clients stays under 64 MB"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/ipc_hub_idle.sh $<TARGET_FILE:ds402-can> ${DS402_DEBIAN_PYTHON})
+set_tests_properties("e2e: ipc: the hub's memory with 1000 idle clients stays under 64 MB" PROPERTIES
+  LABELS e2e
+  TIMEOUT 120)
+
+# Who may use an ipc: bus: unsafe folders and an impostor hub, exit 3 from
+# the hub, the emulator and the master (the impostor and foreign-owner parts as root).
+add_test(NAME "e2e: ipc: unsafe socket folders and an impostor hub are refused with exit 3"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/ipc_access.sh $<TARGET_FILE:ds402-can>
+    $<TARGET_FILE:ds402-drive-emulator> $<TARGET_FILE:ds402-master> ${PROJECT_SOURCE_DIR}/examples/robot.toml
+    ${DS402_DEBIAN_PYTHON})
+set_tests_properties("e2e: ipc: unsafe socket folders and an impostor hub are refused with exit 3" PROPERTIES
+  LABELS e2e
+  TIMEOUT 120)
+

@@ -5,10 +5,14 @@ Run by python_can_ipc.sh with DS402_IPC_DIR set and a hub serving ipc:py, a
 entry point registered (pip install --target). Checks: the entry point is found
 by name; classic, extended, remote and FD frames go both ways byte for byte; a
 receive timeout returns None in time; a Notifier delivers through fileno(); a
-missing hub and a bad channel raise CanInitializationError with what to do.
+missing hub and a bad channel raise CanInitializationError with what to do;
+the per-user default folder; a folder others may write to and (as root) a hub
+run by another user are refused, as the C++ client refuses them.
 """
 
 import os
+import socket
+import stat
 import sys
 import time
 
@@ -28,6 +32,64 @@ def same(a, b):
             and a.is_remote_frame == b.is_remote_frame and a.is_fd == b.is_fd
             and a.bitrate_switch == b.bitrate_switch and a.dlc == b.dlc
             and bytes(a.data) == bytes(b.data))
+
+
+def check_access():
+    from ds402_can import socket_path
+    work = os.environ["DS402_IPC_DIR"]
+    saved = {k: os.environ.pop(k, None) for k in ("DS402_IPC_DIR", "XDG_RUNTIME_DIR")}
+    try:
+        check(socket_path("ipc:x") == f"/tmp/ds402-ipc-{os.geteuid()}/x.sock",
+              "the default folder is /tmp/ds402-ipc-<uid> without DS402_IPC_DIR and XDG_RUNTIME_DIR")
+        os.environ["XDG_RUNTIME_DIR"] = work  # mkdtemp: this user's, 0700
+        check(socket_path("ipc:x") == f"{work}/ds402-ipc/x.sock", "$XDG_RUNTIME_DIR/ds402-ipc")
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+    opened = os.path.join(work, "open")
+    os.mkdir(opened)
+    os.chmod(opened, 0o777)
+    try:
+        can.Bus(interface="ds402ipc", channel=f"ipc:{opened}/x.sock")
+        check(False, "a bus in a folder of mode 0777 opened")
+    except can.CanInitializationError as e:
+        check("refusing the socket folder" in str(e) and "0777" in str(e),
+              f"a folder others may write to is refused and named: {e}")
+
+    if os.geteuid() != 0:
+        print("skipped the impostor check: switching a child to uid 65534 needs root")
+        return
+    path = os.path.join(work, "impostor.sock")
+    ready_r, ready_w = os.pipe()
+    hold_r, hold_w = os.pipe()
+    child = os.fork()
+    if child == 0:
+        os.close(ready_r)
+        os.close(hold_w)
+        listener = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        listener.bind(path)  # as root, in root's folder; then it listens as another user
+        os.setgid(65534)
+        os.setuid(65534)
+        listener.listen(4)
+        os.write(ready_w, b"y")
+        os.read(hold_r, 1)
+        os._exit(0)
+    os.close(ready_w)
+    os.close(hold_r)
+    os.read(ready_r, 1)
+    try:
+        can.Bus(interface="ds402ipc", channel=f"ipc:{path}")
+        check(False, "a hub run by uid 65534 was accepted")
+    except can.CanInitializationError as e:
+        check("refusing the hub" in str(e) and "uid 65534" in str(e),
+              f"an impostor hub is refused, its user named: {e}")
+    finally:
+        os.close(hold_w)
+        os.waitpid(child, 0)
 
 
 def main():
@@ -103,6 +165,7 @@ def main():
     from ds402_can import socket_path
     check(socket_path("ipc:x") == expected, "ipc:NAME follows DS402_IPC_DIR")
     check(socket_path("ipc:/tmp/a.sock") == "/tmp/a.sock", "ipc:/absolute/path.sock")
+    check_access()
 
     print("python-can ds402ipc: " + ("all checks passed" if not FAILURES else f"{len(FAILURES)} checks failed"))
     return 1 if FAILURES else 0

@@ -149,6 +149,9 @@ enum class BusErrc {
   CanNotSupported,    ///< the kernel has no SocketCAN (socket(AF_CAN) fails)
   HubNotRunning,      ///< no ipc: hub listens on the socket path
   InvalidUri,
+  UnsafeFolder,       ///< the ipc: socket folder is another user's, or others may write to it
+  PeerRefused,        ///< the ipc: peer runs as a user this bus is not shared with (SO_PEERCRED)
+  HubFull,            ///< the ipc: hub serves its client limit and refused this connection
 };
 
 const std::error_category& bus_category() noexcept;

@@ -2,8 +2,12 @@
 // Bus URIs, parsed in one place (docs/ARCHITECTURE.md "How a frame travels"):
 //
 //   vcan0, can0, socketcan:vcan0   Linux SocketCAN raw socket on that interface
-//   ipc:NAME                       userspace hub at ${DS402_IPC_DIR:-/tmp/ds402-ipc}/NAME.sock
+//   ipc:NAME                       userspace hub at NAME.sock in ipc_directory()
+//                                  ($DS402_IPC_DIR, else $XDG_RUNTIME_DIR/ds402-ipc,
+//                                  else /tmp/ds402-ipc-<uid>)
 //   ipc:/absolute/path.sock        userspace hub at that path
+//   ipc:...?group=GROUP            either, shared with the members of GROUP
+//                                  (canopen/ipc_access.hpp)
 //   sim:[?bitrate=N&drop=P&corrupt=P&delay=P&delay_max_us=N&seed=N]
 //                                  in-memory bus on virtual time (in-process only)
 
@@ -14,6 +18,7 @@
 #include <string_view>
 
 #include "canopen/bus.hpp"
+#include "canopen/ipc_access.hpp"
 #include "canopen/sim_bus.hpp"
 
 namespace canopen {
@@ -25,6 +30,7 @@ struct BusUri {
   std::string interface;   ///< SocketCan: the interface name
   std::string ipc_path;    ///< Ipc: the resolved socket path
   std::string ipc_name;    ///< Ipc: NAME of ipc:NAME as written; empty for ipc:/absolute/path.sock
+  IpcAccess ipc_access;    ///< Ipc: who shares the bus (?group=GROUP); default the user alone
   SimBusOptions sim;       ///< Sim: bus settings
 
   /// Parses a URI. Throws std::invalid_argument whose what() names the bad
@@ -34,11 +40,14 @@ struct BusUri {
   ///  - NAME is 1..64 characters of [A-Za-z0-9_.-], not starting with '.', so it
   ///    can never leave the ipc directory;
   ///  - an ipc: path is absolute and fits sockaddr_un (at most 107 bytes);
+  ///  - an ipc: URI may end in ?group=GROUP, GROUP 1..32 characters of
+  ///    [A-Za-z0-9_.-] not starting with '-' (whether it exists is checked
+  ///    when the bus is opened or served);
   ///  - sim: options are the keys above, each at most once; probabilities in
   ///    [0, 1], bitrate 1..8000000 bit/s.
   static BusUri parse(std::string_view text);
 
-  /// The canonical spelling ("socketcan:vcan0", "ipc:/tmp/ds402-ipc/ds402.sock",
+  /// The canonical spelling ("socketcan:vcan0", "ipc:/tmp/ds402-ipc-0/ds402.sock",
   /// "sim:?bitrate=500000&seed=7" listing only non-default options).
   /// parse(u.to_string()) == u except for ipc_name (the path is spelled out).
   std::string to_string() const;

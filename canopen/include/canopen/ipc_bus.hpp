@@ -3,6 +3,13 @@
 // AF_UNIX SOCK_SEQPACKET connection to the hub; each packet is exactly one
 // Linux struct can_frame (16 bytes) or struct canfd_frame (72 bytes).
 //
+// Before it sends anything the client checks the socket's folder and the hub's
+// credentials (canopen/ipc_access.hpp): a folder another user could change,
+// or a hub run by a user the bus is not shared with, is refused at connect().
+// A hub that refuses the client (full, or not its user) sends one text packet
+// and hangs up: link_state() is then Disconnected, error() HubFull or
+// PeerRefused, and refusal() the hub's words.
+//
 // The hub delivers every frame another client writes, in the one order all
 // clients see, and never echoes this client's own frames. Frames the hub had
 // to drop because this client read too slowly are counted by the hub
@@ -16,6 +23,7 @@
 #include <vector>
 
 #include "canopen/bus.hpp"
+#include "canopen/ipc_access.hpp"
 
 namespace canopen {
 
@@ -25,8 +33,13 @@ class IpcBus final : public Bus {
   /// Throws std::system_error with BusErrc::HubNotRunning when nothing listens
   /// there (no socket file, or a stale one); its message names the path and says
   /// to start `ds402-can hub ipc:NAME` or the drive emulator. Other failures
-  /// (EACCES on another user's hub, a path too long) throw with their errno.
-  static std::unique_ptr<IpcBus> connect(const std::string& socket_path);
+  /// (EACCES on another user's hub, a path too long) throw with their errno;
+  /// a folder another user could change with BusErrc::UnsafeFolder, a hub run
+  /// by a user `access` does not allow with BusErrc::PeerRefused (each message
+  /// names the folder or the users, and what to do); std::invalid_argument
+  /// when access.group names no group.
+  static std::unique_ptr<IpcBus> connect(const std::string& socket_path,
+                                         const IpcAccess& access = {});
 
   ~IpcBus() override;
 
@@ -77,9 +90,14 @@ class IpcBus final : public Bus {
   LinkState link_state() const noexcept override {
     return error_ ? LinkState::Disconnected : LinkState::Up;
   }
-  /// Empty while connected; BusErrc::Disconnected once the hub hung up, or the
-  /// errno of a failed read.
+  /// Empty while connected; BusErrc::Disconnected once the hub hung up,
+  /// HubFull or PeerRefused when it refused this client, or the errno of a
+  /// failed read.
   std::error_code error() const noexcept override { return error_; }
+
+  /// What the hub said when it refused this client ("ds402-ipc refused
+  /// (full): ..."); empty otherwise.
+  const std::string& refusal() const noexcept { return refusal_; }
 
   const std::string& socket_path() const noexcept { return path_; }
 
@@ -87,6 +105,7 @@ class IpcBus final : public Bus {
   IpcBus(int fd, std::string path);
 
   /// Classifies one packet: true when it is a frame receive() should return.
+  /// A hub's refusal (a text packet) fails the bus with it.
   bool accept_packet(std::span<const std::uint8_t> packet, Frame& frame);
   void fail(std::error_code error);
   void write_queued();
@@ -96,6 +115,7 @@ class IpcBus final : public Bus {
   std::vector<Filter> filters_;
   bool error_frames_ = false;
   std::error_code error_;
+  std::string refusal_;
   BusCounters counters_;
   bool held_ = false;
   std::size_t queued_ = 0;

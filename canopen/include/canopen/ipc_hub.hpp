@@ -9,6 +9,22 @@
 // summary at most every two seconds while it keeps dropping, and a line when it
 // has caught up.
 //
+// Memory: a client's queue holds only the frames waiting for it (it grows as
+// frames arrive, up to queue_limit, and gives its memory back as they are
+// written and when the client leaves), so an idle client costs a few hundred
+// bytes and the most the queues can hold is max_clients x queue_limit frames of
+// 73 bytes.
+//
+// Who may connect (canopen/ipc_access.hpp): the hub refuses a socket folder that
+// another user could change, and every client whose credentials (SO_PEERCRED)
+// are not its own user's or, with Options::access.group, its group's. It
+// serves at most max_clients at once. A refused client gets one packet that is
+// not a frame, the text "ds402-ipc refused (full|peer): why and what to do",
+// and the hub hangs up; the hub logs the first refusal of a burst at once and
+// then a summary at most every two seconds, never a line per connection.
+// Accepting is bounded per round (kAcceptsPerRound), so a flood of connections
+// cannot starve the forwarding of frames.
+//
 // Wire contract (fixed, other tools speak it): each packet is exactly one Linux
 // struct can_frame (16 bytes) or struct canfd_frame (72 bytes) as laid out in
 // <linux/can.h>. A client that writes anything else (another size, a length
@@ -28,6 +44,8 @@
 
 #include <spdlog/logger.h>
 
+#include "canopen/ipc_access.hpp"
+
 namespace canopen {
 
 struct IpcHubClientStats {
@@ -44,15 +62,34 @@ struct IpcHubStats {
   std::uint64_t dropped = 0;      ///< sum over clients, including those gone
   std::uint64_t bad_packets = 0;  ///< packets of the wrong size (their sender is disconnected)
   std::uint64_t connects = 0;
+  std::uint64_t refused_full = 0;   ///< connections refused because max_clients were connected
+  std::uint64_t refused_peers = 0;  ///< connections refused for their user (SO_PEERCRED)
   std::vector<IpcHubClientStats> clients;  ///< currently connected, in connect order
 };
 
 class IpcHub {
  public:
+  /// 256: room for every node-ID of a bus each on a connection of its own,
+  /// while the queues stay bounded at 256 x 4096 x 73 bytes (77 MB) even if
+  /// no client ever read.
+  static constexpr std::size_t kDefaultMaxClients = 256;
+  /// Connections accepted per round of events at most: a burst of connects is
+  /// taken in steps, with the frames of the round forwarded between them.
+  static constexpr std::size_t kAcceptsPerRound = 16;
+
   struct Options {
     std::string socket_path;         ///< e.g. ipc_directory() + "/ds402.sock"
     std::size_t queue_limit = 4096;  ///< frames queued per client before it drops (1 .. 1Mi)
-    unsigned mode = 0600;            ///< socket file permissions
+    /// Clients served at once (1 .. 1Mi); one more is refused (see above).
+    /// Each is a file descriptor: the hub raises the process's soft
+    /// RLIMIT_NOFILE when it is too low for this many (never above the hard
+    /// limit; a warning says what is left when even that is too low).
+    std::size_t max_clients = kDefaultMaxClients;
+    /// Socket file permissions; with access.group, 0600 becomes 0660 and the
+    /// socket's group is set to it.
+    unsigned mode = 0600;
+    /// Who besides this process's user may connect (ipc:NAME?group=GROUP).
+    IpcAccess access{};
     /// After a round of events that carried frames, the hub keeps polling its
     /// sockets without sleeping for this long (yielding the CPU between
     /// polls), so that an answer arriving within it is forwarded without a
@@ -65,12 +102,15 @@ class IpcHub {
     std::chrono::microseconds busy_poll{0};
   };
 
-  /// Binds and listens. Creates the socket's folder (mode 0700) when missing.
+  /// Binds and listens. Creates the socket's folder (mode 0700) when missing,
+  /// and refuses one another user could change (BusErrc::UnsafeFolder, see
+  /// canopen/ipc_access.hpp).
   /// A stale socket file of a dead hub (connect gives ECONNREFUSED) is removed
   /// and replaced, with a log line. Throws std::system_error with
   /// errc::address_in_use when another hub serves the path, and with the errno
   /// otherwise (a non-socket file at the path, a folder it cannot create, a
-  /// path too long); std::invalid_argument for a queue_limit outside 1..1Mi.
+  /// path too long); std::invalid_argument for a queue_limit or max_clients
+  /// outside 1..1Mi, or an access.group that does not exist.
   /// A null logger logs nothing.
   IpcHub(Options options, std::shared_ptr<spdlog::logger> logger);
   /// Stops (joining the thread of start()), disconnects the clients, and removes
@@ -104,16 +144,12 @@ class IpcHub {
   /// The library call the emulator uses: a started hub when none serves the
   /// path yet, or nullptr when one already does (also when another process wins
   /// the race to bind it). Other failures throw as the constructor does.
-  static std::unique_ptr<IpcHub> serve_if_absent(const std::string& socket_path,
+  static std::unique_ptr<IpcHub> serve_if_absent(Options options,
                                                  std::shared_ptr<spdlog::logger> logger);
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
-
-/// ${DS402_IPC_DIR:-/tmp/ds402-ipc} (without a trailing slash): the folder of
-/// the ipc:NAME sockets, NAME.sock each.
-std::string ipc_directory();
 
 }  // namespace canopen
