@@ -20,10 +20,11 @@
 
 ds402_library(NAME canopen_core)
 target_sources(canopen_core PRIVATE
-  # frames, the Bus interface, the Linux can_frame layout
+  # frames, the Bus interface, the Linux can_frame layout, one connection shared by nodes
   src/frame.cpp
   src/bus.cpp
   src/linux_can.cpp
+  src/shared_bus.cpp
 
   # CiA 301: object dictionary and SDO
   src/sdo_abort.cpp

@@ -32,6 +32,23 @@ std::chrono::nanoseconds receive_time() {
   return std::chrono::seconds(ts.tv_sec) + std::chrono::nanoseconds(ts.tv_nsec);
 }
 
+// Asked of the kernel for the connection to the hub (it doubles it): what this
+// client writes waits there until the hub reads it, at ~768 bytes per small
+// packet. The default (net.core.wmem_default, 208 KiB) holds about 278
+// frames, fewer than one event-timer round of the TPDOs and heartbeats of 127
+// drives on one shared connection (canopen::SharedBus, 381 frames at once):
+// the rest of such a burst would be refused at flush() (tx_dropped). 2 MiB
+// holds a few thousand. Without the privilege for SO_SNDBUFFORCE the kernel
+// caps it at net.core.wmem_max.
+constexpr int kSendBuffer = 2 * 1024 * 1024;
+
+void enlarge_send_buffer(int fd) {
+  const int size = kSendBuffer;
+  if (::setsockopt(fd, SOL_SOCKET, SO_SNDBUFFORCE, &size, sizeof size) != 0) {
+    ::setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &size, sizeof size);
+  }
+}
+
 bool is_disconnect(int error) {
   return error == EPIPE || error == ECONNRESET || error == ENOTCONN || error == ECONNREFUSED;
 }
@@ -81,6 +98,7 @@ std::unique_ptr<IpcBus> IpcBus::connect(const std::string& socket_path,
                                 fmt::format("ipc: cannot connect to {}", socket_path));
     }
   }
+  enlarge_send_buffer(fd);
   // The credentials are those of whoever called listen() on the path: the
   // hub, or a process that took the path over.
   const auto hub = ipc::peer_credentials(fd);

@@ -95,6 +95,10 @@ struct RealTimeExecutor::Impl {
   std::vector<Callback> posted;  // guarded by posted_mutex
 
   std::atomic<bool> stop_requested{false};
+  // A write to `wake` not yet read: one is enough to end the wait, so the many
+  // posts of a busy turn (a shared bus makes one per node and frame) cost one
+  // system call, not one each.
+  std::atomic<bool> wake_pending{false};
   bool running = false;
 
   std::unordered_map<std::uint64_t, std::shared_ptr<Watch>> watches;
@@ -123,9 +127,19 @@ struct RealTimeExecutor::Impl {
   }
 
   void signal_wake() noexcept {
+    if (wake_pending.exchange(true, std::memory_order_acq_rel))
+      return;  // the loop has yet to read the last one
     const std::uint64_t one = 1;
     // EAGAIN means the counter is saturated: a wakeup is pending anyway.
     [[maybe_unused]] const auto n = ::write(wake.get(), &one, sizeof one);
+  }
+
+  // Read first, then clear: a post racing with this either finds the flag
+  // still set (and its callback is already queued for run_posted(), which
+  // follows), or writes again.
+  void consume_wake() noexcept {
+    consume(wake.get());
+    wake_pending.store(false, std::memory_order_release);
   }
 
   void consume(int fd) noexcept {
@@ -286,7 +300,7 @@ struct RealTimeExecutor::Impl {
         const auto key = events[static_cast<std::size_t>(i)].data.u64;
         const auto what = events[static_cast<std::size_t>(i)].events;
         if (key == kWakeKey) {
-          consume(wake.get());  // before run_posted() swaps the queue: no post is missed
+          consume_wake();  // before run_posted() swaps the queue: no post is missed
         } else if (key == kTimerKey) {
           consume(timer.get());
           armed.reset();  // a one-shot timer that fired is disarmed

@@ -61,6 +61,7 @@
 #include "canopen/ipc_hub.hpp"
 #include "canopen/realtime_executor.hpp"
 #include "canopen/sim_bus.hpp"
+#include "canopen/shared_bus.hpp"
 #include "canopen/sim_executor.hpp"
 #include "canopen/socketcan_bus.hpp"
 #include "config/config_table.hpp"
@@ -276,10 +277,15 @@ int run(const Options& o) {
     }
     drive_options.store_directory = o.store_dir;
   }
+  // One connection for all the drives, as one device with several nodes has
+  // one CAN controller: the hub (or the kernel) fans each frame out to this
+  // process once, not once per node.
+  std::unique_ptr<canopen::SharedBus> shared;
   std::unique_ptr<emulator::EmulatedRobot> robot;
   try {
+    shared = std::make_unique<canopen::SharedBus>(executor, canopen::open_bus(uri));
     robot = std::make_unique<emulator::EmulatedRobot>(
-        setup, nodes, executor, [&](std::uint8_t) { return canopen::open_bus(uri); }, log, drive_options);
+        setup, nodes, executor, [&](std::uint8_t) { return shared->attach(); }, log, drive_options);
   } catch (const std::system_error& e) {
     error(fmt::format("cannot open the bus: {}", e.what()));
     return kBusError;
@@ -326,6 +332,7 @@ int run(const Options& o) {
   }
   g_executor.store(nullptr);
   robot.reset();
+  shared.reset();
   if (hub) hub->stop();
   log->info("stopped");
   return result;

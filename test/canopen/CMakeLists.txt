@@ -16,6 +16,7 @@ ds402_test(NAME test_canopen LABEL canopen
     test_ipc_send_batch.cpp
     test_socketcan_errors.cpp
     test_sim_bus.cpp
+    test_shared_bus.cpp
     test_sim_executor.cpp
     test_realtime_executor.cpp
     test_service_driver.cpp

@@ -121,3 +121,18 @@ set_tests_properties("e2e: ipc: unsafe socket folders and an impostor hub are re
   LABELS e2e
   TIMEOUT 120)
 
+# 127 axes (every node-ID) homed over ipc:, the emulator's nodes on one shared
+# connection to the hub, in groups of 16 (see the script). Disabled: on the
+# 2-core development machine, loaded by other builds (load average 13-15), the
+# emulator's 127 drives (about 20 % of a core when idle: 127 control cycles per
+# millisecond) fall behind by 0.5 s and more, and the master's SDO time-outs
+# (0.5 s, 4 attempts) end the bring-up (exit 4) or the homing (exit 5). Run it
+# by hand: bash test/e2e/master_127_axes.sh build/default/master/ds402-master
+# build/default/drive_emulator/ds402-drive-emulator.
+add_test(NAME "e2e: ds402-master homes 127 axes over ipc:, the emulator's nodes on one connection"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/master_127_axes.sh $<TARGET_FILE:ds402-master>
+    $<TARGET_FILE:ds402-drive-emulator>)
+set_tests_properties("e2e: ds402-master homes 127 axes over ipc:, the emulator's nodes on one connection" PROPERTIES
+  LABELS e2e
+  DISABLED TRUE
+  TIMEOUT 400)
