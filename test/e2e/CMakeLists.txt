@@ -102,13 +102,18 @@ add_test(NAME "e2e: ipc: home-all succeeds while a process churns connections to
   COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/ipc_hub_churn.sh $<TARGET_FILE:ds402-can>
     $<TARGET_FILE:ds402-drive-emulator> $<TARGET_FILE:ds402-master> ${PROJECT_SOURCE_DIR}/examples/robot.toml
     ${DS402_DEBIAN_PYTHON})
+# RUN_SERIAL: the churn keeps a core busy by itself; next to another test on a
+# 2-core machine the emulator or the master can be starved past the master's
+# 0.3 s TPDO watch, which is not what this test is about.
 set_tests_properties("e2e: ipc: home-all succeeds while a process churns connections to the hub" PROPERTIES
   LABELS e2e
+  RUN_SERIAL TRUE
   TIMEOUT 180)
 add_test(NAME "e2e: ipc: the hub's memory with 1000 idle clients stays under 64 MB"
   COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/ipc_hub_idle.sh $<TARGET_FILE:ds402-can> ${DS402_DEBIAN_PYTHON})
 set_tests_properties("e2e: ipc: the hub's memory with 1000 idle clients stays under 64 MB" PROPERTIES
   LABELS e2e
+  RUN_SERIAL TRUE
   TIMEOUT 120)
 
 # Who may use an ipc: bus: unsafe folders and an impostor hub, exit 3 from

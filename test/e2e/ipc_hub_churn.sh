@@ -6,7 +6,10 @@
 # homing takes about 7 s at --time-scale 1). home-all must succeed; the hub must
 # log the refusals once per burst, not per connection; forwarding between two
 # more clients is timed throughout (printed); the hub's peak memory (VmHWM) is
-# printed and must stay under 64 MB.
+# printed and must stay under 64 MB. The churn runs at nice 10: on two cores a
+# process that spins takes a core from the drives and the master whatever the
+# hub does; what this test judges is the hub (on main the hub stalls even so:
+# a handful of frames forwarded in 6 s, home-all exit 5).
 #
 # Usage: ipc_hub_churn.sh DS402_CAN DS402_DRIVE_EMULATOR DS402_MASTER ROBOT_TOML PYTHON3
 # Every wait is for a condition and bounded; nothing sleeps a fixed time.
@@ -35,7 +38,7 @@ timeout 120 "$master" --bus ipc:churn --config "$config" --json home-all > "$wor
 master_pid=$!
 wait_for 20 "the master's connection" grep -q "client 2 (pid [0-9]*) connected" "$work/hub.err"
 
-"$python" "$here/ipc_hub_load.py" churn "$work/churn.sock" 6 200 > "$work/churn.out" 2>&1 ||
+nice -n 10 "$python" "$here/ipc_hub_load.py" churn "$work/churn.sock" 6 200 > "$work/churn.out" 2>&1 ||
   fail "forwarding stalled during the churn"
 cat "$work/churn.out"
 
