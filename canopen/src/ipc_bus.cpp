@@ -32,14 +32,34 @@ std::chrono::nanoseconds receive_time() {
   return std::chrono::seconds(ts.tv_sec) + std::chrono::nanoseconds(ts.tv_nsec);
 }
 
+// Asked of the kernel for the connection to the hub (it doubles it): what this
+// client writes waits there until the hub reads it, at ~768 bytes per small
+// packet. The default (net.core.wmem_default, 208 KiB) holds about 278
+// frames, fewer than one event-timer round of the TPDOs and heartbeats of 127
+// drives on one shared connection (canopen::SharedBus, 381 frames at once):
+// the rest of such a burst would be refused at flush() (tx_dropped). 2 MiB
+// holds a few thousand. Without the privilege for SO_SNDBUFFORCE the kernel
+// caps it at net.core.wmem_max.
+constexpr int kSendBuffer = 2 * 1024 * 1024;
+
+void enlarge_send_buffer(int fd) {
+  const int size = kSendBuffer;
+  if (::setsockopt(fd, SOL_SOCKET, SO_SNDBUFFORCE, &size, sizeof size) != 0) {
+    ::setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &size, sizeof size);
+  }
+}
+
 bool is_disconnect(int error) {
   return error == EPIPE || error == ECONNRESET || error == ENOTCONN || error == ECONNREFUSED;
 }
 
 }  // namespace
 
-std::unique_ptr<IpcBus> IpcBus::connect(const std::string& socket_path) {
+std::unique_ptr<IpcBus> IpcBus::connect(const std::string& socket_path,
+                                        const IpcAccess& access) {
   const sockaddr_un address = ipc::socket_address(socket_path);
+  const ipc::PeerPolicy policy = ipc::PeerPolicy::resolve(access);
+  ipc::check_folder(std::filesystem::path(socket_path).parent_path().string(), policy);
   const int fd = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (fd < 0) {
     throw std::system_error(errno, std::generic_category(), "ipc: cannot create a socket");
@@ -77,6 +97,22 @@ std::unique_ptr<IpcBus> IpcBus::connect(const std::string& socket_path) {
         throw std::system_error(error, std::generic_category(),
                                 fmt::format("ipc: cannot connect to {}", socket_path));
     }
+  }
+  enlarge_send_buffer(fd);
+  // The credentials are those of whoever called listen() on the path: the
+  // hub, or a process that took the path over.
+  const auto hub = ipc::peer_credentials(fd);
+  if (!hub || !policy.allows(hub->uid, hub->gid)) {
+    ::close(fd);
+    throw std::system_error(
+        make_error_code(BusErrc::PeerRefused),
+        fmt::format("ipc: refusing the hub at {}: it runs as {} (pid {}), and this bus is shared "
+                    "only with {}; another user may be impersonating the bus. Check who owns "
+                    "the socket and its folder, start your own hub, or share the bus with a "
+                    "group (ipc:NAME?group=GROUP)",
+                    socket_path,
+                    hub ? ipc::describe_uid(hub->uid) : std::string("an unknown user"),
+                    hub ? hub->pid : 0, policy.describe()));
   }
   return std::unique_ptr<IpcBus>(new IpcBus(fd, socket_path));
 }
@@ -155,6 +191,12 @@ void IpcBus::write_queued() {
 bool IpcBus::accept_packet(std::span<const std::uint8_t> packet, Frame& frame) {
   const auto decoded = linux_can::decode(packet);
   if (!decoded) {
+    if (const auto refusal = ipc::parse_refusal(packet)) {
+      // The hub's last word before it hangs up: say why, not just "disconnected".
+      refusal_ = refusal->text;
+      fail(refusal->kind == ipc::Refusal::Full ? BusErrc::HubFull : BusErrc::PeerRefused);
+      return false;
+    }
     // The hub forwards only well-formed packets; count rather than trust.
     ++counters_.rx_dropped;
     return false;

@@ -95,6 +95,53 @@ set_tests_properties("e2e: ds402-master trajectory against ds402-drive-emulator 
   LABELS e2e
   TIMEOUT 400)
 
+# Issue 20, the ipc: hub under load (python3, standard library only): home-all
+# while a process opens and closes 200 connections at a time (the hub limited
+# to 64 clients, so most are refused); the hub's memory with 1000 idle clients.
+add_test(NAME "e2e: ipc: home-all succeeds while a process churns connections to the hub"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/ipc_hub_churn.sh $<TARGET_FILE:ds402-can>
+    $<TARGET_FILE:ds402-drive-emulator> $<TARGET_FILE:ds402-master> ${PROJECT_SOURCE_DIR}/examples/robot.toml
+    ${DS402_DEBIAN_PYTHON})
+# RUN_SERIAL: the churn keeps a core busy by itself; next to another test on a
+# 2-core machine the emulator or the master can be starved past the master's
+# 0.3 s TPDO watch, which is not what this test is about.
+set_tests_properties("e2e: ipc: home-all succeeds while a process churns connections to the hub" PROPERTIES
+  LABELS e2e
+  RUN_SERIAL TRUE
+  TIMEOUT 180)
+add_test(NAME "e2e: ipc: the hub's memory with 1000 idle clients stays under 64 MB"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/ipc_hub_idle.sh $<TARGET_FILE:ds402-can> ${DS402_DEBIAN_PYTHON})
+set_tests_properties("e2e: ipc: the hub's memory with 1000 idle clients stays under 64 MB" PROPERTIES
+  LABELS e2e
+  RUN_SERIAL TRUE
+  TIMEOUT 120)
+
+# Who may use an ipc: bus: unsafe folders and an impostor hub, exit 3 from
+# the hub, the emulator and the master (the impostor and foreign-owner parts as root).
+add_test(NAME "e2e: ipc: unsafe socket folders and an impostor hub are refused with exit 3"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/ipc_access.sh $<TARGET_FILE:ds402-can>
+    $<TARGET_FILE:ds402-drive-emulator> $<TARGET_FILE:ds402-master> ${PROJECT_SOURCE_DIR}/examples/robot.toml
+    ${DS402_DEBIAN_PYTHON})
+set_tests_properties("e2e: ipc: unsafe socket folders and an impostor hub are refused with exit 3" PROPERTIES
+  LABELS e2e
+  TIMEOUT 120)
+
+# 127 axes (every node-ID) homed over ipc:, the emulator's nodes on one shared
+# connection to the hub, in groups of 16 (see the script). Disabled: on the
+# 2-core development machine, loaded by other builds (load average 13-15), the
+# emulator's 127 drives (about 20 % of a core when idle: 127 control cycles per
+# millisecond) fall behind by 0.5 s and more, and the master's SDO time-outs
+# (0.5 s, 4 attempts) end the bring-up (exit 4) or the homing (exit 5). Run it
+# by hand: bash test/e2e/master_127_axes.sh build/default/master/ds402-master
+# build/default/drive_emulator/ds402-drive-emulator.
+add_test(NAME "e2e: ds402-master homes 127 axes over ipc:, the emulator's nodes on one connection"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/master_127_axes.sh $<TARGET_FILE:ds402-master>
+    $<TARGET_FILE:ds402-drive-emulator>)
+set_tests_properties("e2e: ds402-master homes 127 axes over ipc:, the emulator's nodes on one connection" PROPERTIES
+  LABELS e2e
+  DISABLED TRUE
+  TIMEOUT 400)
+
 # The end-to-end tests run real processes on the wall clock: CTest runs them one
 # at a time (RUN_SERIAL), while the virtual-time tests share the cores
 # (CMakePresets.json: "jobs"). Set here for every test of this folder, so a new
