@@ -35,10 +35,36 @@ set_source_files_properties(src/defaults.cpp PROPERTIES COMPILE_DEFINITIONS
   "DS402_INSTALLED_ROBOT_TOML=\"${CMAKE_INSTALL_FULL_DATADIR}/ds402/robot.toml\";DS402_SOURCE_ROBOT_TOML=\"${PROJECT_SOURCE_DIR}/examples/robot.toml\"")
 target_sources(master PRIVATE src/defaults.cpp)
 
+# The ds402-master program as a library that the tests link too: one file per
+# subcommand (tools/commands/), what they share (context, arguments, the SDO
+# value's text), and the thin main of tools/ds402_master.cpp. Not installed.
+add_library(master_cli STATIC
+  tools/master_cli.cpp
+  tools/context.cpp
+  tools/arguments.cpp
+  tools/sdo_value.cpp
+  tools/progress_display.cpp
+  tools/plcopen_command.cpp
+  tools/trajectory_command.cpp
+  tools/commands/readings.cpp
+  tools/commands/homing_run.cpp
+  tools/commands/scan.cpp
+  tools/commands/status.cpp
+  tools/commands/home.cpp
+  tools/commands/home_all.cpp
+  tools/commands/positions.cpp
+  tools/commands/sdo.cpp
+  tools/commands/nmt.cpp
+  tools/commands/accuracy.cpp
+  tools/commands/trajectory.cpp)
+target_include_directories(master_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools)
+target_link_libraries(master_cli
+  PUBLIC ds402::master CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)
+ds402_warnings(master_cli)
+
 ds402_program(NAME ds402-master
-  SOURCES tools/ds402_master.cpp tools/progress_display.cpp tools/plcopen_command.cpp
-    tools/trajectory_command.cpp
-  LIBRARIES ds402::master CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)
+  SOURCES tools/ds402_master.cpp
+  LIBRARIES master_cli)
 
 # libgetabspos.so: the paper's GetAbsolutePosition DLL for Linux. C ABI; only
 # GetAbsolutePosition is exported (hidden visibility for our code, and a

@@ -9,13 +9,11 @@ ds402_test(NAME test_master LABEL master
     test_faults.cpp
     test_probe_homing.cpp
     test_progress_display.cpp
-    ${PROJECT_SOURCE_DIR}/master/tools/progress_display.cpp
     test_getabspos.cpp
     test_motion.cpp
     test_trajectory.cpp
-  LIBRARIES ds402::master ds402::drive_emulator ${CMAKE_DL_LIBS})
+  LIBRARIES master_cli ds402::drive_emulator ${CMAKE_DL_LIBS})
 add_dependencies(test_master getabspos)
-target_include_directories(test_master PRIVATE ${PROJECT_SOURCE_DIR}/master/tools)
 target_compile_definitions(test_master PRIVATE
   DS402_EXAMPLE_ROBOT_TOML="${PROJECT_SOURCE_DIR}/examples/robot.toml"
   DS402_GETABSPOS_PATH="$<TARGET_FILE:getabspos>")

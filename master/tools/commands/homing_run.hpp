@@ -1,0 +1,52 @@
+#pragma once
+// What home, home-all and trajectory --home share: a homing run with the live
+// display on a terminal (progress_display.hpp), halted on a signal, and its
+// report as text and JSON.
+
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "context.hpp"
+#include "progress_display.hpp"
+
+namespace ds402_master {
+
+json home_json(const master::AxisHomeReport& r);
+/// One line per axis: "x  node 1  Home complete  method  3  ...", or FAILED with the failure.
+void print_home(const master::AxisHomeReport& r);
+
+/// While homing on a terminal, the live per-axis display (progress_display.hpp)
+/// takes the log lines too when stderr is the terminal as well.
+class LiveDisplay {
+ public:
+  LiveDisplay(const Context& c, Session& s, const std::vector<std::uint8_t>& nodes);
+  ~LiveDisplay();
+  LiveDisplay(const LiveDisplay&) = delete;
+  LiveDisplay& operator=(const LiveDisplay&) = delete;
+
+ private:
+  std::shared_ptr<spdlog::logger> logger_;
+  std::unique_ptr<ProgressDisplay> display_;
+  std::vector<std::pair<std::shared_ptr<spdlog::sinks::sink>, spdlog::level::level_enum>>
+      silenced_;
+};
+
+/// Halts the homings of `nodes` after a signal and gives the frames time to leave.
+void halt_after_signal(Session& s, const std::vector<std::uint8_t>& nodes);
+
+/// Runs `start` and, on a signal, halts the homings and gives the frames time to leave.
+template <class Report, class Start>
+std::optional<Report> run_homing(const Context& c, Session& s,
+                                 const std::vector<std::uint8_t>& nodes, Start start) {
+  std::optional<Report> report;
+  {
+    LiveDisplay display(c, s, nodes);
+    report = s.run<Report>(start);
+  }
+  if (!report)
+    halt_after_signal(s, nodes);
+  return report;
+}
+
+}  // namespace ds402_master

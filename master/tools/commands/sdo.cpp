@@ -1,0 +1,157 @@
+// ds402-master sdo read / write: one SDO upload or download (CiA 301 §7.2.4.3)
+// of an object of a node, the value typed by --type (sdo_value.hpp).
+
+#include <fmt/format.h>
+
+#include <memory>
+
+#include "arguments.hpp"
+#include "cli11.hpp"
+#include "commands.hpp"
+#include "sdo_value.hpp"
+
+namespace ds402_master {
+
+namespace {
+
+struct SdoArgs {
+  std::string node;
+  std::string address;
+  std::string value;
+  std::string type;
+};
+
+int cmd_sdo(const Context& c, bool write, const SdoArgs& a) {
+  const auto node = parse_node(c.robot, a.node);
+  if (!node) {
+    print_error(fmt::format("\"{}\" is not a node-ID 1..127 or an axis name", a.node));
+    return kExitBadArguments;
+  }
+  const auto address = parse_address(a.address);
+  if (!address) {
+    print_error(
+        fmt::format("\"{}\" is not an object address; write INDEX[:SUB], the index in hex "
+                    "(6041, 0x6041), the sub-index decimal (6099:1)",
+                    a.address));
+    return kExitBadArguments;
+  }
+  std::optional<canopen::DataType> type;
+  if (!a.type.empty()) {
+    type = parse_type_name(a.type);
+    if (!type) {
+      print_error(fmt::format("--type {}: unknown; use one of {}", a.type, type_names()));
+      return kExitBadArguments;
+    }
+  }
+  Session s(c);
+  const std::string where =
+      fmt::format("node {} 0x{:04X}:{:02X}", *node, address->index, address->sub);
+  const auto fail = [&](const canopen::SdoResult& r) {
+    const std::string hint =
+        r.timed_out()
+            ? fmt::format("check that node {} is powered and on the bus {}", *node, c.bus_uri)
+        : canopen::to_sdo_abort(r.error) == canopen::SdoAbort::LengthMismatch ||
+                canopen::to_sdo_abort(r.error) == canopen::SdoAbort::LengthTooHigh ||
+                canopen::to_sdo_abort(r.error) == canopen::SdoAbort::LengthTooLow
+            ? "give the object's type with --type"
+            : "check the index, sub-index and value against the drive's object dictionary";
+    master::Failure f{
+        r.timed_out() ? master::FailureKind::MissingNode : master::FailureKind::SdoFailed, *node,
+        fmt::format("{}: {}", where, r.error.message()), hint};
+    return report_failure(c, f, false);
+  };
+  struct Copy {
+    canopen::SdoResult result;
+    std::vector<std::uint8_t> data;
+  };
+  const auto transfer = [&](auto start) -> std::optional<Copy> {
+    return s.run<Copy>([&](auto done) {
+      start([done](const canopen::SdoResult& r) {
+        Copy copy{r, {r.data.begin(), r.data.end()}};
+        copy.result.data = {};
+        done(copy);
+      });
+    });
+  };
+  if (!write) {
+    const auto r =
+        transfer([&](auto cb) { s.master->sdo_read(*node, address->index, address->sub, cb); });
+    if (!r)
+      return interrupted(c);
+    if (!r->result)
+      return fail(r->result);
+    const DecodedValue v = decode_value(r->data, type);
+    if (c.json) {
+      put(json{{"ok", true},
+               {"node", *node},
+               {"index", fmt::format("0x{:04X}", address->index)},
+               {"sub", address->sub},
+               {"value", v.value},
+               {"bytes", hex_bytes(r->data)}}
+              .dump(2));
+    } else {
+      put(fmt::format("{} = {}", where, v.text));
+    }
+    return kExitOk;
+  }
+  // Without --type, the object's own size (read first) decides the encoding.
+  std::size_t size = 4;
+  if (!type) {
+    const auto r =
+        transfer([&](auto cb) { s.master->sdo_read(*node, address->index, address->sub, cb); });
+    if (!r)
+      return interrupted(c);
+    if (r->result && !r->data.empty() && r->data.size() <= 8)
+      size = r->data.size();
+  }
+  std::string error;
+  const auto bytes = encode_value(a.value, type, size, error);
+  if (!bytes) {
+    print_error(fmt::format("{}: {}", where, error));
+    return kExitBadArguments;
+  }
+  const auto w = transfer(
+      [&](auto cb) { s.master->sdo_write(*node, address->index, address->sub, *bytes, cb); });
+  if (!w)
+    return interrupted(c);
+  if (!w->result)
+    return fail(w->result);
+  if (c.json) {
+    put(json{{"ok", true},
+             {"node", *node},
+             {"index", fmt::format("0x{:04X}", address->index)},
+             {"sub", address->sub},
+             {"bytes", hex_bytes(*bytes)}}
+            .dump(2));
+  } else {
+    put(fmt::format("{} written: {}", where, hex_bytes(*bytes)));
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_sdo(CLI::App& app, std::vector<Command>& out) {
+  auto* sdo = app.add_subcommand("sdo", "read or write an object of a node");
+  sdo->require_subcommand(1);
+  auto a = std::make_shared<SdoArgs>();
+  auto* read = sdo->add_subcommand("read", "SDO upload");
+  read->add_option("node", a->node, "node-ID or axis name")->required();
+  read->add_option("index", a->address, "INDEX[:SUB], index hex, sub-index decimal (6099:1)")
+      ->required();
+  read->add_option("--type", a->type, "u8 u16 u32 u64 i8 i16 i32 i64 f32 f64 str bytes");
+  auto* write = sdo->add_subcommand("write", "SDO download");
+  write->add_option("node", a->node, "node-ID or axis name")->required();
+  write->add_option("index", a->address, "INDEX[:SUB]")->required();
+  write
+      ->add_option("value", a->value,
+                   "the value (decimal, 0x hex, text for str, hex bytes for bytes)")
+      ->required();
+  write->add_option("--type", a->type,
+                    "u8 u16 u32 u64 i8 i16 i32 i64 f32 f64 str bytes (default: the "
+                    "object's size, read first)");
+  out.push_back({read, [a](const Context& c) { return cmd_sdo(c, false, *a); }});
+  out.push_back({write, [a](const Context& c) { return cmd_sdo(c, true, *a); }});
+}
+
+}  // namespace ds402_master

@@ -1,0 +1,116 @@
+#include "context.hpp"
+
+#include <signal.h>
+
+#include <cstdio>
+
+#include "canopen/bus_uri.hpp"
+#include "kinematics/robot.hpp"
+
+namespace ds402_master {
+
+namespace {
+
+// What the signal handler may touch: an atomic store and the executor's
+// async-signal-safe stop().
+std::atomic<canopen::RealTimeExecutor*> g_executor{nullptr};
+
+extern "C" void on_signal(int) {
+  g_interrupted.store(true);
+  if (auto* ex = g_executor.load())
+    ex->stop();
+}
+
+}  // namespace
+
+std::atomic<bool> g_interrupted{false};
+
+void install_signal_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+void print_error(const std::string& message) {
+  std::fprintf(stderr, "ds402-master: %s\n", message.c_str());
+}
+
+void put(const std::string& line) {
+  std::fwrite(line.data(), 1, line.size(), stdout);
+  std::fputc('\n', stdout);
+  std::fflush(stdout);
+}
+
+int exit_code_of(master::FailureKind kind, bool homing) {
+  using master::FailureKind;
+  switch (kind) {
+    case FailureKind::None:
+      return kExitOk;
+    case FailureKind::BusError:
+      return kExitBusError;
+    case FailureKind::MissingNode:
+      return kExitMissingNode;
+    case FailureKind::BadArgument:
+      return kExitBadArguments;
+    case FailureKind::HomingError:
+    case FailureKind::HomingTimeout:
+    case FailureKind::HomingInterrupted:
+    case FailureKind::Halted:
+    case FailureKind::NodeReset:
+    case FailureKind::NodeLost:
+      return kExitHomingFailed;
+    default:
+      return homing ? kExitHomingFailed : kExitDeviceError;
+  }
+}
+
+json failure_json(const master::Failure& f) {
+  if (!f)
+    return nullptr;
+  return json{{"kind", master::to_string(f.kind)},
+              {"node", f.node},
+              {"message", f.message},
+              {"hint", f.hint}};
+}
+
+int report_failure(const Context& c, const master::Failure& f, bool homing, json doc) {
+  if (c.json) {
+    doc["ok"] = false;
+    doc["error"] = failure_json(f);
+    put(doc.dump(2));
+  }
+  print_error(f.text());
+  return exit_code_of(f.kind, homing);
+}
+
+int interrupted(const Context& c) {
+  if (c.json)
+    put(json{{"ok", false}, {"error", "interrupted"}}.dump(2));
+  print_error("interrupted");
+  return kExitInterrupted;
+}
+
+kinematics::Robot load_kinematics(const Context& c) {
+  const auto kin = kinematics::load_robot_config(c.config_path);
+  if (kin.ok())
+    return *kin.robot;
+  for (const auto& e : kin.errors)
+    c.logger->warn("{}", e.to_string());
+  c.logger->warn("using the paper's robot for the kinematics");
+  return kinematics::paper_robot();
+}
+
+Session::Session(const Context& c) {
+  const auto uri = canopen::BusUri::parse(c.bus_uri);
+  bus = canopen::open_bus(uri);
+  master::MasterOptions options;
+  options.expected_identity = master::expected_identities(c.robot);  // 0x1018 keys of the axes
+  master = std::make_unique<master::Master>(executor, *bus, c.robot, options, c.logger);
+  g_executor.store(&executor);
+}
+
+Session::~Session() { g_executor.store(nullptr); }
+
+}  // namespace ds402_master
