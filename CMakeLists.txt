@@ -34,6 +34,7 @@ find_package(nlohmann_json 3.10 REQUIRED CONFIG)
 find_package(tomlplusplus 3 REQUIRED CONFIG)
 
 add_subdirectory(config)
+add_subdirectory(cli)
 add_subdirectory(cia402)
 add_subdirectory(canopen)
 add_subdirectory(kinematics)
@@ -64,4 +65,17 @@ if(DS402_INSTALL)
     ${PROJECT_BINARY_DIR}/ds402Config.cmake
     ${PROJECT_BINARY_DIR}/ds402ConfigVersion.cmake
     DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ds402)
+
+  # pkg-config: the prefix relative to <libdir>/pkgconfig, so the tree relocates.
+  file(RELATIVE_PATH DS402_PC_TO_PREFIX
+    /prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig /prefix)
+  foreach(pc ds402 ds402-getabspos)
+    configure_file(cmake/${pc}.pc.in ${PROJECT_BINARY_DIR}/${pc}.pc @ONLY)
+    install(FILES ${PROJECT_BINARY_DIR}/${pc}.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+  endforeach()
+
+  # The examples beside the robot configuration: the demo, the vcan session,
+  # the study script, the C client's source.
+  install(DIRECTORY examples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/ds402/examples
+    PATTERN CMakeLists.txt EXCLUDE)
 endif()

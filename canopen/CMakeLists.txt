@@ -108,4 +108,4 @@ ds402_warnings(ds402_can_tools)
 
 ds402_program(NAME ds402-can
   SOURCES tools/ds402_can.cpp
-  LIBRARIES ds402::canopen ds402_can_tools CLI11::CLI11)
+  LIBRARIES ds402::canopen ds402_can_tools ds402_cli)

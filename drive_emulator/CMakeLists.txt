@@ -36,9 +36,24 @@ target_link_libraries(drive_emulator PUBLIC ds402::canopen ds402::cia402)
 # share/ds402 beside bin/, else the source tree's.
 ds402_program(NAME ds402-drive-emulator
   SOURCES tools/ds402_drive_emulator.cpp
-  LIBRARIES ds402::drive_emulator CLI11::CLI11)
-target_compile_definitions(ds402-drive-emulator PRIVATE
-  DS402_SOURCE_ROBOT_TOML="${PROJECT_SOURCE_DIR}/examples/robot.toml")
+  LIBRARIES ds402::drive_emulator ds402_cli)
 if(DS402_INSTALL)
   install(FILES ${PROJECT_SOURCE_DIR}/examples/robot.toml DESTINATION ${CMAKE_INSTALL_DATADIR}/ds402)
+endif()
+
+# The drive's EDS (CiA 306) as a freshly powered-on drive of node 1 presents
+# itself, written by the program at build time: the objects' types for
+# `ds402-master sdo` (config::data_file finds it in the build tree's data/ or
+# the installed share/ds402/), and the file other CANopen tools import.
+set(DS402_DRIVE_EDS ${DS402_BUILD_DATA_DIR}/ds402-drive.eds)
+add_custom_command(OUTPUT ${DS402_DRIVE_EDS}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${DS402_BUILD_DATA_DIR}
+  COMMAND ds402-drive-emulator --write-eds ${DS402_DRIVE_EDS}
+    --config ${PROJECT_SOURCE_DIR}/examples/robot.toml --log-level warn
+  DEPENDS ds402-drive-emulator ${PROJECT_SOURCE_DIR}/examples/robot.toml
+  COMMENT "Writing the drive's EDS (ds402-drive-emulator --write-eds)"
+  VERBATIM)
+add_custom_target(ds402_drive_eds ALL DEPENDS ${DS402_DRIVE_EDS})
+if(DS402_INSTALL)
+  install(FILES ${DS402_DRIVE_EDS} DESTINATION ${CMAKE_INSTALL_DATADIR}/ds402)
 endif()

@@ -9,3 +9,7 @@ set_target_properties(getabspos_client PROPERTIES C_STANDARD 11 C_STANDARD_REQUI
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(getabspos_client PRIVATE -Wall -Wextra -Wpedantic)
 endif()
+# Installed as a helper of the installed demo (libexec: not a user command).
+if(DS402_INSTALL)
+  install(TARGETS getabspos_client RUNTIME DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/ds402)
+endif()

@@ -24,11 +24,6 @@ target_link_libraries(kinematics
   PUBLIC ds402::config
   PRIVATE fmt::fmt)
 
-# The robot configuration the program reads when --config is not given.
-set(DS402_KINEMATICS_DEFAULT_CONFIG "${PROJECT_SOURCE_DIR}/examples/robot.toml")
-
 ds402_program(NAME ds402-kinematics
   SOURCES tools/ds402_kinematics.cpp
-  LIBRARIES ds402::kinematics CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
-target_compile_definitions(ds402-kinematics PRIVATE
-  DS402_KINEMATICS_DEFAULT_CONFIG="${DS402_KINEMATICS_DEFAULT_CONFIG}")
+  LIBRARIES ds402::kinematics ds402_cli nlohmann_json::nlohmann_json fmt::fmt)

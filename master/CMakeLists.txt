@@ -29,10 +29,6 @@ target_link_libraries(master
   PUBLIC ds402::canopen ds402::cia402 ds402::kinematics
   PRIVATE fmt::fmt)
 
-# Where the programs and the library look for the robot configuration when
-# none is named: the installed share/ds402/robot.toml, else the source tree's.
-set_source_files_properties(src/defaults.cpp PROPERTIES COMPILE_DEFINITIONS
-  "DS402_INSTALLED_ROBOT_TOML=\"${CMAKE_INSTALL_FULL_DATADIR}/ds402/robot.toml\";DS402_SOURCE_ROBOT_TOML=\"${PROJECT_SOURCE_DIR}/examples/robot.toml\"")
 target_sources(master PRIVATE src/defaults.cpp)
 
 # The ds402-master program as a library that the tests link too: one file per
@@ -59,7 +55,7 @@ add_library(master_cli STATIC
   tools/commands/trajectory.cpp)
 target_include_directories(master_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools)
 target_link_libraries(master_cli
-  PUBLIC ds402::master CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)
+  PUBLIC ds402::master ds402_cli CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)
 ds402_warnings(master_cli)
 
 ds402_program(NAME ds402-master
@@ -73,7 +69,7 @@ add_library(getabspos SHARED src/getabspos.cpp)
 add_library(ds402::getabspos ALIAS getabspos)
 target_include_directories(getabspos PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  $<INSTALL_INTERFACE:${DS402_INSTALL_INCLUDEDIR}>)
 target_link_libraries(getabspos PRIVATE ds402::master Threads::Threads)
 target_compile_definitions(getabspos PRIVATE GETABSPOSITION_EXPORTS)
 set_target_properties(getabspos PROPERTIES
@@ -87,6 +83,8 @@ target_link_options(getabspos PRIVATE
   "LINKER:--no-undefined")
 set_property(TARGET getabspos APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/getabspos.map)
 ds402_warnings(getabspos)
+# The library keeps the paper's name, libgetabspos.so (a CNC controller loads
+# it by that name, Fig. 8), not the ds402_ prefix of the others.
 if(DS402_INSTALL)
   install(TARGETS getabspos EXPORT ds402Targets
     LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -14,4 +14,4 @@ target_link_libraries(study
 
 ds402_program(NAME ds402-study
   SOURCES tools/ds402_study.cpp
-  LIBRARIES ds402::study CLI11::CLI11 fmt::fmt)
+  LIBRARIES ds402::study ds402_cli fmt::fmt)

@@ -33,6 +33,7 @@ if(DS402_BUILD_TESTS)
 
   add_subdirectory(canopen)
   add_subdirectory(cia402)
+  add_subdirectory(cli)
   add_subdirectory(kinematics)
   add_subdirectory(emulator)
   add_subdirectory(master)

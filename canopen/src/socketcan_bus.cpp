@@ -99,7 +99,7 @@ int open_raw_socket(const std::string& where) {
     throw std::system_error(
         make_error_code(BusErrc::CanNotSupported),
         fmt::format("{}: this kernel has no SocketCAN (socket(AF_CAN, SOCK_RAW, CAN_RAW): {}): "
-                    "use --bus ipc:ds402, the userspace bus, or load the can and can_raw modules "
+                    "use the bus URI ipc:ds402 (the userspace bus) instead, or load the can and can_raw modules "
                     "(modprobe can_raw)",
                     where, errno_text(err)));
   }
@@ -119,7 +119,7 @@ InterfaceInfo inspect_interface(int sock, const std::string& interface, const st
     throw std::system_error(
         make_error_code(BusErrc::NoSuchInterface),
         fmt::format("{}: there is no network interface '{}' ({}); for a virtual CAN bus run: {} "
-                    "(or use --bus ipc:ds402, the userspace bus)",
+                    "(or use the bus URI ipc:ds402, the userspace bus, instead)",
                     where, interface, errno_text(errno), create_vcan_commands(interface)));
   }
 

@@ -8,7 +8,8 @@
 //   ds402-can hub  ipc:NAME
 //   ds402-can socketcand URI [--listen 127.0.0.1:29536]
 //
-// Exit codes: 0 done, 1 a file could not be written, 2 bad arguments, 3 bus error.
+// Exit codes: 0 done, 1 a file could not be written (-l / -f, --pcap -), 2 bad
+// arguments (a --pcap path that cannot be created included), 3 bus error.
 
 #include <poll.h>
 #include <signal.h>
@@ -31,17 +32,12 @@
 #include <system_error>
 #include <vector>
 
-// GCC 12 reports a false -Wnull-dereference inside CLI11's own string helpers
-// (CLI::detail::split, inlined into this file); the pragma covers that header only.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wnull-dereference"
-#include <CLI/CLI.hpp>
-#pragma GCC diagnostic pop
 #include <fmt/format.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include "canopen/bus_uri.hpp"
+#include "cli/cli11.hpp"
+#include "cli/conventions.hpp"
 #include "canopen/candump_format.hpp"
 #include "canopen/canopen_decode.hpp"
 #include "canopen/cansend_syntax.hpp"
@@ -63,6 +59,8 @@ enum Exit : int { kOk = 0, kFileError = 1, kBadArguments = 2, kBusError = 3 };
 std::atomic<RealTimeExecutor*> g_executor{nullptr};
 std::atomic<IpcHub*> g_hub{nullptr};
 std::atomic<socketcand::SocketcandBridge*> g_bridge{nullptr};
+
+ds402::cli::Common g_common{"ds402-can"};  // --log-level, set once by main
 
 extern "C" void on_signal(int) {
   if (auto* ex = g_executor.load())
@@ -241,8 +239,8 @@ int run_dump(const DumpOptions& given) {
     try {
       pcap = std::make_unique<PcapWriter>(o.pcap);
     } catch (const std::system_error& e) {
-      error(e.what());
-      return kFileError;
+      error(fmt::format("{}; give a writable path to --pcap", e.what()));
+      return kBadArguments;  // a path the user gave: a bad argument (README's exit codes)
     }
   }
 
@@ -418,7 +416,7 @@ int run_hub(const std::string& text) {
                       uri.to_string()));
     return kBadArguments;
   }
-  auto logger = spdlog::stderr_color_mt("hub");
+  auto logger = ds402::cli::make_logger(g_common, "hub");
   try {
     IpcHub hub(IpcHub::Options{uri.ipc_path}, logger);
     g_hub = &hub;
@@ -550,7 +548,7 @@ int run_socketcand(const std::string& uri_text, const std::string& listen_text) 
   auto bus = open_or_report(uri_text, code);
   if (!bus)
     return code;
-  auto logger = spdlog::stderr_color_mt("socketcand");
+  auto logger = ds402::cli::make_logger(g_common, "socketcand");
   const std::string name = bus->interface_name();
   try {
     socketcand::SocketcandBridge bridge(*bus, name, listen, logger);
@@ -581,6 +579,7 @@ int run_socketcand(const std::string& uri_text, const std::string& listen_text) 
 
 int main(int argc, char** argv) {
   CLI::App app{"Dump, send and serve CAN traffic in can-utils' formats, on SocketCAN or ipc:."};
+  ds402::cli::add_conventions(app, g_common);
   app.require_subcommand(1);
   app.footer(std::string(bus_uri_forms()));
 
@@ -638,8 +637,7 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? kOk : kBadArguments;
+    return ds402::cli::exit_of_parse_error(app, e, g_common, argc, argv);
   }
 
   try {

@@ -28,6 +28,12 @@ constexpr std::array<std::string_view, 5> kDefaultNames = {"x", "y", "z", "a", "
 
 HomingSettings read_homing(ConfigTable& t, HomingSettings h) {
   const auto method = t.integer("method", h.method, -128, 127);
+  if (method == 0) {
+    // CiA 402 0x6098 = 0: no homing method assigned; the drive could not home.
+    t.fail("method", fmt::format("0 is no homing method (CiA 402: none assigned); allowed: {}, "
+                                 "or a manufacturer-specific -1..-128",
+                                 homing_method_ranges()));
+  }
   if (method > 0 && !is_standard_homing_method(static_cast<int>(method))) {
     t.fail("method", fmt::format("{} is a reserved homing method; allowed: {}, or a "
                                  "manufacturer-specific -1..-128",

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <system_error>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -9,6 +11,25 @@
 namespace config {
 
 toml::table parse_config_file(const std::string& path) {
+  // Say what the path is when it is not a file to read: toml++ would read a
+  // directory as nothing and /dev/zero without end.
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (!ec && std::filesystem::is_directory(status)) {
+    throw ConfigError(path, 0, "",
+                      "is a directory, not a robot configuration file; give the TOML file "
+                      "(--config FILE, DS402_CONFIG)");
+  }
+  if (!ec && !std::filesystem::is_regular_file(status)) {
+    throw ConfigError(path, 0, "",
+                      fmt::format("is not a regular file ({}); give the robot configuration "
+                                  "file, TOML (--config FILE, DS402_CONFIG)",
+                                  std::filesystem::is_character_file(status) ? "a character device"
+                                  : std::filesystem::is_block_file(status)   ? "a block device"
+                                  : std::filesystem::is_fifo(status)         ? "a FIFO"
+                                  : std::filesystem::is_socket(status)       ? "a socket"
+                                                                             : "not a file"));
+  }
   try {
     return toml::parse_file(path);
   } catch (const toml::parse_error& e) {

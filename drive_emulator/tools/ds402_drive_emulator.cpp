@@ -15,9 +15,9 @@
 // interface is up, else ipc:ds402. On ipc: the emulator serves the hub itself
 // when none is running (${DS402_IPC_DIR:-/tmp/ds402-ipc}/NAME.sock).
 //
-// Configuration: --config, else examples/robot.toml: first the installed copy
-// <prefix>/share/ds402/robot.toml next to the program's <prefix>/bin, then the
-// source tree the program was built from.
+// Configuration: --config, else DS402_CONFIG, else <prefix>/share/ds402/robot.toml
+// beside the installed program, else (from a build tree) the source tree's
+// examples/robot.toml: the rule of config/data_files.hpp.
 //
 // Stored parameters: with --store-dir each drive keeps what "save" to 0x1010
 // stores in DIR/node-NN.params (created if missing) and loads it at power-on
@@ -27,9 +27,10 @@
 // angle and homing error, cia402/objects.hpp); --no-truth leaves it out, so
 // that the drives cannot be told from real ones on the bus.
 //
-// Exit codes: 0 ended by SIGINT/SIGTERM (or the EDS written), 1 a file could
-// not be written (--store-dir), 2 bad arguments or configuration (a --write-eds
-// path that cannot be written included), 3 bus error.
+// Exit codes: 0 ended by SIGINT/SIGTERM (or the EDS written), 1 the EDS could
+// not be generated, 2 bad arguments or configuration (a --store-dir that cannot
+// be created and a --write-eds path that cannot be written included), 3 bus
+// error.
 
 #include <signal.h>
 #include <unistd.h>
@@ -45,14 +46,7 @@
 #include <system_error>
 #include <vector>
 
-// GCC 12 reports a false -Wnull-dereference inside CLI11's own string helpers;
-// the pragma covers that header only (as in ds402-can).
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wnull-dereference"
-#include <CLI/CLI.hpp>
-#pragma GCC diagnostic pop
 #include <fmt/format.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include "canopen/bus_uri.hpp"
@@ -62,13 +56,12 @@
 #include "canopen/sim_bus.hpp"
 #include "canopen/sim_executor.hpp"
 #include "canopen/socketcan_bus.hpp"
+#include "cli/cli11.hpp"
+#include "cli/conventions.hpp"
 #include "config/config_table.hpp"
+#include "config/data_files.hpp"
 #include "emulator/emulated_robot.hpp"
 #include "emulator/physics_config.hpp"
-
-#ifndef DS402_SOURCE_ROBOT_TOML
-#define DS402_SOURCE_ROBOT_TOML ""
-#endif
 
 namespace {
 
@@ -103,21 +96,7 @@ struct Options {
   std::uint64_t seed = 1;
   double time_scale = 1.0;
   bool no_truth = false;
-  std::string log_level = "info";
 };
-
-// The installed copy beside the program, then the source tree's.
-std::string default_config_path() {
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    const auto installed = exe.parent_path().parent_path() / "share" / "ds402" / "robot.toml";
-    if (std::filesystem::is_regular_file(installed, ec)) return installed.string();
-  }
-  const std::string source = DS402_SOURCE_ROBOT_TOML;
-  if (!source.empty() && std::filesystem::is_regular_file(source, ec)) return source;
-  return {};
-}
 
 std::string default_bus(const emulator::RobotSetup& robot, const std::shared_ptr<spdlog::logger>& log) {
   if (!robot.settings.bus_uri.empty()) return robot.settings.bus_uri;
@@ -189,14 +168,10 @@ int run(const Options& o) {
     error(fmt::format("--nodes: {}", e.what()));
     return kBadArguments;
   }
-  const std::string config_path = o.config.empty() ? default_config_path() : o.config;
-  if (config_path.empty()) {
-    error("no robot configuration found (examples/robot.toml is neither installed nor in the source tree); "
-          "give one with --config FILE");
-    return kBadArguments;
-  }
+  std::string config_path;
   emulator::RobotSetup setup;
   try {
+    config_path = config::robot_config_path(o.config);
     setup = emulator::load_robot_setup(config_path);
   } catch (const config::ConfigError& e) {
     error(fmt::format("bad configuration: {}", e.what()));
@@ -263,7 +238,7 @@ int run(const Options& o) {
     if (ec || !std::filesystem::is_directory(o.store_dir)) {
       error(fmt::format("--store-dir {}: cannot create the directory ({}); give a writable directory",
                         o.store_dir, ec ? ec.message() : "a file of that name exists"));
-      return kFileError;
+      return kBadArguments;
     }
     drive_options.store_directory = o.store_dir;
   }
@@ -327,6 +302,8 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   Options o;
   CLI::App app{"ds402-drive-emulator: CiA 402 servo drives of the paper's five-axis robot on a CAN bus"};
+  ds402::cli::Common common{kProgram};
+  ds402::cli::add_conventions(app, common);
   app.add_option("--bus", o.bus,
                  std::string("the bus (default: the configuration's [bus] uri, else vcan0 if it is up, else "
                              "ipc:ds402). ") +
@@ -335,8 +312,8 @@ int main(int argc, char** argv) {
                                      "not list get the default axis")
       ->capture_default_str();
   app.add_option("--config", o.config,
-                 "robot configuration (default: examples/robot.toml, installed in share/ds402 or from the source "
-                 "tree)");
+                 "robot configuration (default: DS402_CONFIG, else share/ds402/robot.toml beside the installed "
+                 "program)");
   app.add_option("--write-eds", o.write_eds,
                  "write the EDS of a freshly powered-on drive (node 1, or --node N) to FILE and exit; no bus");
   app.add_option("--node", o.eds_node, "with --write-eds: the node whose EDS is written (1..127)");
@@ -344,7 +321,8 @@ int main(int argc, char** argv) {
                  "directory of the stored parameters (0x1010 \"save\"), one file per node: DIR/node-NN.params, "
                  "loaded at power-on and NMT reset; created if missing (default: the drives do not save)");
   app.add_option("--seed", o.seed, "seed of the switches' repeatability draws (reproducible runs)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(ds402::cli::whole_number());
   app.add_option("--time-scale", o.time_scale,
                  "physics time per wall time, 0.001..1000: axis motion, control cycles and homing run this much "
                  "faster; CAN timing (heartbeats, SDO timeouts, PDO timers) stays real-time")
@@ -352,14 +330,10 @@ int main(int argc, char** argv) {
   app.add_flag("--no-truth", o.no_truth,
                "leave out 0x4000 \"Simulation only: axis truth\" (true angle, homing error): the drives then "
                "look like real ones on the bus, and their EDS has no such object");
-  app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error or off")
-      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
-      ->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? kOk : kBadArguments;
+    return ds402::cli::exit_of_parse_error(app, e, common, argc, argv);
   }
   if (!(o.time_scale >= 0.001 && o.time_scale <= 1000.0)) {
     error(fmt::format("--time-scale {} is out of range: give a factor from 0.001 to 1000 (1 = real time)",
@@ -367,8 +341,7 @@ int main(int argc, char** argv) {
     return kBadArguments;
   }
 
-  auto logger = std::make_shared<spdlog::logger>("emulator", std::make_shared<spdlog::sinks::stderr_color_sink_mt>());
-  logger->set_level(spdlog::level::from_str(o.log_level));
+  auto logger = ds402::cli::make_logger(common, "emulator");
   logger->flush_on(spdlog::level::info);
   spdlog::set_default_logger(logger);
   return run(o);

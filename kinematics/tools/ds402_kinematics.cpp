@@ -2,7 +2,8 @@
 // trajectory and homing-error propagation for the paper's 5-DOF robot.
 //
 // The robot comes from the [kinematics] section of the robot configuration
-// (examples/robot.toml by default). Lengths are shown in inches, or millimetres
+// (--config, else DS402_CONFIG, else the installed share/ds402/robot.toml:
+// config/data_files.hpp). Lengths are shown in inches, or millimetres
 // with --mm; angles are radians, or degrees with --deg.
 //
 // Exit codes: 0 success; 1 the computation failed (unreachable target, no
@@ -10,7 +11,6 @@
 
 #include <fmt/format.h>
 
-#include <CLI/CLI.hpp>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -22,6 +22,10 @@
 #include <string>
 #include <vector>
 
+#include "cli/cli11.hpp"
+#include "cli/conventions.hpp"
+#include "config/config_error.hpp"
+#include "config/data_files.hpp"
 #include "kinematics/closed_form_ik.hpp"
 #include "kinematics/config.hpp"
 #include "kinematics/error_propagation.hpp"
@@ -36,11 +40,7 @@ using namespace kinematics;
 using Json = nlohmann::ordered_json;
 
 constexpr int kExitFailed = 1;
-constexpr int kExitUsage = 2;
-
-#ifndef DS402_KINEMATICS_DEFAULT_CONFIG
-#define DS402_KINEMATICS_DEFAULT_CONFIG "examples/robot.toml"
-#endif
+constexpr int kExitUsage = ds402::cli::kExitUsage;
 
 /// Bad input: the message says what was wrong and what to do.
 struct UsageError : std::runtime_error {
@@ -54,7 +54,7 @@ struct Failure : std::runtime_error {
 
 struct Options {
   std::string config;
-  bool json = false;
+  ds402::cli::Common common{"ds402-kinematics"};
   bool mm = false;
   bool deg = false;
 };
@@ -82,6 +82,21 @@ std::string fixed(double value, int decimals) {
     text.erase(0, 1);
   }
   return text;
+}
+
+/// A --json document: schema and version (docs/JSON.md), ok, then `body`'s
+/// keys; for a failure (`code` not 0) also "error" and "exit_code".
+void print_document(const Options& options, std::string_view name, const Json& body,
+                    int code = 0, const std::string& error = {}) {
+  Json doc = ds402::cli::document(options.common, name);
+  doc["ok"] = code == 0;
+  for (const auto& [key, value] : body.items())
+    doc[key] = value;
+  if (code != 0) {
+    doc["error"] = error;
+    doc["exit_code"] = code;
+  }
+  fmt::print("{}\n", doc.dump(2));
 }
 
 double parse_number(const std::string& text, const std::string& what) {
@@ -172,7 +187,7 @@ int run_fk(const Robot& robot, const Units& units, const Options& options,
   const Position p = fk_equation3(robot.geometry, q);
   const Transform pose = fk_dh(robot.dh, q);
   const SingularityMeasure measure = singularity_measure(position_jacobian(robot.geometry, q));
-  if (options.json) {
+  if (options.common.json) {
     Json pose_json = Json::array();
     for (int r = 0; r < 4; ++r) {
       Json row = Json::array();
@@ -187,7 +202,7 @@ int run_fk(const Robot& robot, const Units& units, const Options& options,
                    {"pitch_rad", tool_pitch(q)},
                    {"pose", pose_json},
                    {"manipulability", measure.manipulability}};
-    fmt::print("{}\n", out.dump(2));
+    print_document(options, "fk", out);
     return 0;
   }
   fmt::print("joints    {}\n", joints_text(q, units));
@@ -256,7 +271,7 @@ int run_ik(const Robot& robot, const Units& units, const Options& options, const
     }
   }
 
-  if (options.json) {
+  if (options.common.json) {
     Json out{{"method", args.method},
              {"status", to_string(result.status)},
              {"unit", units.length_name},
@@ -283,8 +298,9 @@ int run_ik(const Robot& robot, const Units& units, const Options& options, const
     if (!failure.empty()) {
       out["message"] = failure;
     }
-    fmt::print("{}\n", out.dump(2));
-    return result.ok() ? 0 : kExitFailed;
+    const int code = result.ok() ? 0 : kExitFailed;
+    print_document(options, "ik", out, code, failure);
+    return code;
   }
 
   if (args.all) {
@@ -320,7 +336,7 @@ int run_jacobian(const Robot& robot, const Units& units, const Options& options,
   PositionPitchJacobian j = position_pitch_jacobian(robot.geometry, q);
   j.topRows<3>() *= units.length_scale;
   const SingularityMeasure measure = singularity_measure(position_jacobian(robot.geometry, q));
-  if (options.json) {
+  if (options.common.json) {
     Json rows = Json::array();
     for (int r = 0; r < 4; ++r) {
       Json row = Json::array();
@@ -338,7 +354,7 @@ int run_jacobian(const Robot& robot, const Units& units, const Options& options,
         {"condition_number",
          std::isfinite(measure.condition_number) ? Json(measure.condition_number) : Json("inf")},
         {"singular", measure.is_singular()}};
-    fmt::print("{}\n", out.dump(2));
+    print_document(options, "jacobian", out);
     return 0;
   }
   fmt::print("joints  {}\n", joints_text(q, units));
@@ -362,7 +378,7 @@ int run_jacobian(const Robot& robot, const Units& units, const Options& options,
 
 int run_trajectory(const Robot& robot, const Units& units, const Options& options) {
   const auto points = paper_trajectory();
-  if (options.json) {
+  if (options.common.json) {
     Json list = Json::array();
     for (const TrajectoryPoint& point : points) {
       list.push_back(
@@ -370,7 +386,7 @@ int run_trajectory(const Robot& robot, const Units& units, const Options& option
                {"joints", joints_json(point.joints)},
                {"position", position_json(fk_equation3(robot.geometry, point.joints), units)}});
     }
-    fmt::print("{}\n", Json{{"unit", units.length_name}, {"points", list}}.dump(2));
+    print_document(options, "trajectory", Json{{"unit", units.length_name}, {"points", list}});
     return 0;
   }
   fmt::print(
@@ -418,7 +434,7 @@ int run_propagate(const Robot& robot, const Units& units, const Options& options
     points.assign(all.begin(), all.end());
   }
 
-  if (options.json) {
+  if (options.common.json) {
     Json list = Json::array();
     for (const TrajectoryPoint& point : points) {
       const CartesianError e = cartesian_error(robot.geometry, point.joints, offsets);
@@ -429,10 +445,10 @@ int run_propagate(const Robot& robot, const Units& units, const Options& options
                           {"exact_norm", units.length_out(e.exact.norm())},
                           {"pitch_rad", e.pitch}});
     }
-    fmt::print(
-        "{}\n",
-        Json{{"unit", units.length_name}, {"joint_offsets", joints_json(offsets)}, {"points", list}}
-            .dump(2));
+    print_document(options, "propagate",
+                   Json{{"unit", units.length_name},
+                        {"joint_offsets", joints_json(offsets)},
+                        {"points", list}});
     return 0;
   }
   fmt::print("Cartesian error (true - believed) in {} of the joint offsets\n  {}\n",
@@ -451,9 +467,15 @@ int run_propagate(const Robot& robot, const Units& units, const Options& options
   return 0;
 }
 
-Robot load_robot(const std::string& path, bool explicit_path) {
-  if (!explicit_path && !std::filesystem::exists(path)) {
-    return paper_robot();  // installed without the examples: the same robot, built in
+// The one rule of every program (config/data_files.hpp): --config, else
+// DS402_CONFIG, else the installed share/ds402/robot.toml. No silent built-in
+// robot: a missing file is an error that says where it looked.
+Robot load_robot(const std::string& given) {
+  std::string path;
+  try {
+    path = config::robot_config_path(given);
+  } catch (const config::ConfigError& e) {
+    throw UsageError(e.what());
   }
   RobotConfig config = load_robot_config(path);
   if (!config.ok()) {
@@ -473,15 +495,13 @@ int run(int argc, char** argv) {
       "5-DOF robot",
       "ds402-kinematics"};
   app.require_subcommand(1);
-  app.fallthrough();
-
   Options options;
-  const char* env_config = std::getenv("DS402_ROBOT_CONFIG");
-  options.config = env_config != nullptr ? env_config : DS402_KINEMATICS_DEFAULT_CONFIG;
-  auto* config_option = app.add_option("--config", options.config,
-                                       "robot configuration (TOML, [kinematics] section); default "
-                                       "$DS402_ROBOT_CONFIG or " DS402_KINEMATICS_DEFAULT_CONFIG);
-  app.add_flag("--json", options.json, "print JSON");
+  ds402::cli::add_conventions(app, options.common);
+
+  app.add_option("--config", options.config,
+                 "robot configuration (TOML, [kinematics] section; default: DS402_CONFIG, else "
+                 "share/ds402/robot.toml beside the installed program)");
+  ds402::cli::add_json_flag(app, options.common, "print one JSON document on stdout");
   app.add_flag("--mm", options.mm, "lengths in millimetres (default inches)");
   app.add_flag("--deg", options.deg, "angles in degrees (default radians)");
 
@@ -518,12 +538,18 @@ int run(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : kExitUsage;
+    return ds402::cli::exit_of_parse_error(app, e, options.common, argc, argv);
   }
+  // With --json a failure is a JSON document on stdout too.
+  const auto fail = [&](const std::string& message, int code) {
+    fmt::print(stderr, "ds402-kinematics: {}\n", message);
+    if (options.common.json)
+      fmt::print("{}\n", ds402::cli::failure_document(options.common, message, code).dump(2));
+    return code;
+  };
 
   try {
-    const Robot robot =
-        load_robot(options.config, config_option->count() > 0 || env_config != nullptr);
+    const Robot robot = load_robot(options.config);
     Units units;
     units.deg = options.deg;
     const double display_mm = options.mm ? 1.0 : kMillimetresPerInch;
@@ -546,11 +572,9 @@ int run(int argc, char** argv) {
       return run_propagate(robot, units, options, propagate_args);
     }
   } catch (const UsageError& e) {
-    fmt::print(stderr, "ds402-kinematics: {}\n", e.what());
-    return kExitUsage;
+    return fail(e.what(), kExitUsage);
   } catch (const Failure& e) {
-    fmt::print(stderr, "ds402-kinematics: {}\n", e.what());
-    return kExitFailed;
+    return fail(e.what(), kExitFailed);
   }
   return kExitUsage;
 }

@@ -8,8 +8,10 @@
  * The library finds its drives from the environment, read at the first call:
  *   DS402_BUS      the bus URI (default: the configuration's [bus] uri, else
  *                  vcan0 if that interface is up, else ipc:ds402)
- *   DS402_CONFIG   the robot configuration (default: the installed
- *                  share/ds402/robot.toml, else the source tree's examples/robot.toml)
+ *   DS402_CONFIG   the robot configuration (default: share/ds402/robot.toml
+ *                  of the prefix this library is installed in, found from the
+ *                  library's own path; from a build tree the source tree's
+ *                  examples/robot.toml)
  *   DS402_IPC_DIR  where ipc:NAME sockets live (default /tmp/ds402-ipc)
  * On the first call it starts one background thread that listens to the
  * drives' TPDO1 (statusword, mode) and TPDO2 (statusword, position actual

@@ -32,11 +32,4 @@ std::string choose_bus_uri(const std::optional<std::string>& given,
   return default_bus_uri();
 }
 
-std::string default_config_path() {
-  std::error_code ec;
-  if (std::filesystem::exists(DS402_INSTALLED_ROBOT_TOML, ec))
-    return DS402_INSTALLED_ROBOT_TOML;
-  return DS402_SOURCE_ROBOT_TOML;
-}
-
 }  // namespace master

@@ -38,6 +38,7 @@
 #include "canopen/realtime_executor.hpp"
 #include "canopen/service_driver.hpp"
 #include "cia402/robot_config.hpp"
+#include "config/data_files.hpp"
 #include "master/defaults.hpp"
 #include "master/master.hpp"
 #include "master/process_image.hpp"
@@ -118,8 +119,9 @@ class Listener {
  private:
   void configure() {
     try {
-      const char* path = env("DS402_CONFIG");
-      robot_ = cia402::load_robot_settings(path != nullptr ? path : master::default_config_path());
+      // DS402_CONFIG, else share/ds402/robot.toml beside this library (dladdr):
+      // the rule every program follows (config/data_files.hpp).
+      robot_ = cia402::load_robot_settings(config::robot_config_path());
     } catch (const std::exception&) {
       return;
     }

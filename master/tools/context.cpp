@@ -33,9 +33,32 @@ void install_signal_handlers() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
+namespace {
+std::string g_last_error;
+bool g_document_written = false;
+}  // namespace
+
 void print_error(const std::string& message) {
+  g_last_error = message;
   std::fprintf(stderr, "ds402-master: %s\n", message.c_str());
 }
+
+const std::string& last_error() { return g_last_error; }
+
+void put_document(const Context& c, const json& body, int code, const std::string& error) {
+  json doc = ds402::cli::document(c.cli, c.command);
+  for (const auto& [key, value] : body.items())
+    doc[key] = value;
+  if (code != kExitOk) {
+    doc["ok"] = false;
+    doc["error"] = error;
+    doc["exit_code"] = code;
+  }
+  put(doc.dump(2));
+  g_document_written = true;
+}
+
+bool document_written() { return g_document_written; }
 
 void put(const std::string& line) {
   std::fwrite(line.data(), 1, line.size(), stdout);
@@ -76,18 +99,18 @@ json failure_json(const master::Failure& f) {
 }
 
 int report_failure(const Context& c, const master::Failure& f, bool homing, json doc) {
+  const int code = exit_code_of(f.kind, homing);
   if (c.json) {
-    doc["ok"] = false;
-    doc["error"] = failure_json(f);
-    put(doc.dump(2));
+    doc["failure"] = failure_json(f);
+    put_document(c, doc, code, f.text());
   }
   print_error(f.text());
-  return exit_code_of(f.kind, homing);
+  return code;
 }
 
 int interrupted(const Context& c) {
   if (c.json)
-    put(json{{"ok", false}, {"error", "interrupted"}}.dump(2));
+    put_document(c, json::object(), kExitInterrupted, "interrupted");
   print_error("interrupted");
   return kExitInterrupted;
 }

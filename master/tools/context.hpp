@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "canopen/bus.hpp"
+#include "cli/conventions.hpp"
 #include "canopen/realtime_executor.hpp"
 #include "cia402/robot_config.hpp"
 #include "kinematics/config.hpp"
@@ -40,10 +41,11 @@ enum Exit : int {
 
 /// The global options and what main() made of them.
 struct Context {
+  ds402::cli::Common cli{"ds402-master"};  ///< --log-level, --json (cli/conventions.hpp)
+  std::string command;                     ///< "home-all", "sdo-read": the JSON schema's name
   std::string config_path;
   std::optional<std::string> bus_option;
   bool json = false;
-  std::string log_level = "info";
   cia402::RobotSettings robot;
   std::string bus_uri;
   std::shared_ptr<spdlog::logger> logger;
@@ -53,10 +55,20 @@ struct Context {
 extern std::atomic<bool> g_interrupted;
 void install_signal_handlers();
 
-/// "ds402-master: MESSAGE" on stderr.
+/// "ds402-master: MESSAGE" on stderr (kept for the --json failure document).
 void print_error(const std::string& message);
+/// The last message print_error() printed.
+const std::string& last_error();
 /// One line (or JSON document) on stdout, flushed.
 void put(const std::string& line);
+
+/// With --json, the command's document on stdout: "schema"
+/// ("ds402-master/<command>/1", docs/JSON.md), "version", then `body`'s keys;
+/// for a failure (`code` not 0) "ok": false, "error": `error` and "exit_code".
+void put_document(const Context& c, const json& body, int code = kExitOk,
+                  const std::string& error = {});
+/// Whether a document was put (main() puts a failure document when none was).
+bool document_written();
 
 int exit_code_of(master::FailureKind kind, bool homing);
 json failure_json(const master::Failure& f);

@@ -1,18 +1,35 @@
 #include "master_cli.hpp"
 
 #include <fmt/format.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <system_error>
 #include <vector>
 
 #include "canopen/bus_uri.hpp"
-#include "cli11.hpp"
+#include "cli/cli11.hpp"
+#include "cli/conventions.hpp"
 #include "commands/commands.hpp"
+#include "config/data_files.hpp"
 #include "master/defaults.hpp"
 
 namespace ds402_master {
+
+namespace {
+
+/// "home-all", "sdo-read": the parsed subcommand's path, for the JSON schema's name.
+std::string command_name(const CLI::App& app) {
+  std::string name;
+  for (const CLI::App* sub = &app; !sub->get_subcommands().empty();) {
+    sub = sub->get_subcommands().front();
+    name += (name.empty() ? "" : "-") + sub->get_name();
+  }
+  return name;
+}
+
+int run_parsed(Context& c, const std::vector<Command>& commands, const std::string& bus);
+
+}  // namespace
 
 int run(int argc, char** argv) {
   CLI::App app{"ds402-master: bring up, home and read the CiA 402 drives of the robot"};
@@ -23,16 +40,16 @@ int run(int argc, char** argv) {
       canopen::bus_uri_forms()));
   app.require_subcommand(1);
   Context c;
+  ds402::cli::add_conventions(app, c.cli);
   std::string bus;
   app.add_option(
          "--bus", bus,
          "bus URI (default: [bus] uri of the configuration, else vcan0 if up, else ipc:ds402)")
       ->envname("DS402_BUS");
-  c.config_path = master::default_config_path();
-  app.add_option("--config", c.config_path, "robot configuration (TOML)")->envname("DS402_CONFIG");
-  app.add_flag("--json", c.json, "print one JSON document on stdout");
-  app.add_option("--log-level", c.log_level, "trace, debug, info, warn, error, off")
-      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
+  app.add_option("--config", c.config_path,
+                 "robot configuration (TOML; default: DS402_CONFIG, else share/ds402/robot.toml "
+                 "beside the installed program)");
+  ds402::cli::add_json_flag(app, c.cli, "print one JSON document on stdout, on failure too");
 
   std::vector<Command> commands;
   add_scan(app, commands);
@@ -48,18 +65,28 @@ int run(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? kExitOk : kExitBadArguments;
+    return ds402::cli::exit_of_parse_error(app, e, c.cli, argc, argv);
   }
+  c.json = c.cli.json;
+  c.command = command_name(app);
+  const int code = run_parsed(c, commands, bus);
+  // With --json stdout is never empty: a failure that printed only a message
+  // (bad arguments, configuration, bus) still gives its document.
+  if (c.json && code != kExitOk && !document_written())
+    put(ds402::cli::failure_document(c.cli, last_error(), code).dump(2));
+  return code;
+}
 
-  auto sink = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
-  c.logger = std::make_shared<spdlog::logger>("master", sink);
-  c.logger->set_level(spdlog::level::from_str(c.log_level));
+namespace {
+
+int run_parsed(Context& c, const std::vector<Command>& commands, const std::string& bus) {
+  c.logger = ds402::cli::make_logger(c.cli, "master");
   c.logger->set_pattern("%H:%M:%S.%e %^%l%$ %v");
   if (!bus.empty())
     c.bus_option = bus;
 
   try {
+    c.config_path = config::robot_config_path(c.config_path);
     c.robot = cia402::load_robot_settings(c.config_path);
   } catch (const std::exception& e) {
     print_error(fmt::format(
@@ -87,5 +114,7 @@ int run(int argc, char** argv) {
   }
   return kExitBadArguments;
 }
+
+}  // namespace
 
 }  // namespace ds402_master

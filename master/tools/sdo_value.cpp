@@ -145,11 +145,8 @@ DecodedValue decode_value(std::span<const std::uint8_t> data, std::optional<Data
                                       : canopen::decode<double>(data.data()),
             text};
   }
-  if (canopen::is_signed_integer(*type)) {
-    return {canopen::load_le_signed(data.data(), data.size()),
-            fmt::format("{} (0x{:0{}X})", text, canopen::load_le(data.data(), data.size()),
-                        data.size() * 2)};
-  }
+  if (canopen::is_signed_integer(*type))
+    return {canopen::load_le_signed(data.data(), data.size()), text};
   return {canopen::load_le(data.data(), data.size()), text};
 }
 

@@ -32,9 +32,10 @@ struct DecodedValue {
   std::string text;
 };
 
-/// The value in words: by `type` when known (the object's type, or --type),
-/// else by its size (1/2/4/8 bytes: unsigned, with hex; other sizes: text if
-/// printable, else bytes).
+/// The value in words: by `type` when known (the object's type from the EDS,
+/// or --type) as canopen::format_encoded writes it ("-24", "0x0237 (567)",
+/// "1.5"), else by its size (1/2/4/8 bytes: unsigned, with hex; other sizes:
+/// text if printable, else bytes).
 DecodedValue decode_value(std::span<const std::uint8_t> data, std::optional<canopen::DataType> type);
 
 /// Encodes `text` as `type`, or without one as `size` bytes (signed if it

@@ -7,65 +7,55 @@
 // Writes DIR/summary.txt, DIR/cycles.csv, DIR/summary.json, DIR/hazard.csv and
 // the plots (DIR/plots.gp, run with gnuplot when it is installed).
 
-// GCC 12 reports a null dereference inside CLI11's own string splitting
-// (CLI::detail::split, inlined here); the pragma covers that header only.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wnull-dereference"
-#include <CLI/CLI.hpp>
-#pragma GCC diagnostic pop
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "cia402/config_table.hpp"
+#include "cli/cli11.hpp"
+#include "cli/conventions.hpp"
 #include "emulator/physics_config.hpp"
 #include "kinematics/config.hpp"
-#include "master/defaults.hpp"
+#include "config/data_files.hpp"
 #include "study/accuracy_study.hpp"
 #include "study/hazard_sweep.hpp"
 #include "study/study_report.hpp"
 
 namespace {
 
-constexpr int kExitBadArguments = 2;
+constexpr int kExitBadArguments = ds402::cli::kExitUsage;
 constexpr int kExitFailed = 5;
-
-std::vector<std::string> split(const std::string& text) {
-  std::vector<std::string> parts;
-  std::stringstream in(text);
-  for (std::string part; std::getline(in, part, ',');) {
-    if (!part.empty())
-      parts.push_back(part);
-  }
-  return parts;
-}
 
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"The accuracy study: homing error and tool error of the paper's robot, per switch type and "
                "homing strategy, through the real master and emulated drives on virtual time"};
+  ds402::cli::Common common{"ds402-study"};
+  ds402::cli::add_conventions(app, common);
   study::StudyOptions options;
   study::HazardOptions hazard_options;
-  std::string config = master::default_config_path();
+  std::string config;
   std::string out_dir = "accuracy-study";
-  std::string switches = "micro_switch,inductive_proximity,optical";
-  std::string strategies = "switch_only,switch_index,and_wired,touch_probe";
+  std::vector<std::string> switches = {"micro_switch", "inductive_proximity", "optical"};
+  std::vector<std::string> strategies = {"switch_only", "switch_index", "and_wired", "touch_probe"};
   double min_wake_ms = 10.0;
   bool no_plots = false;
   app.add_option("--cycles", options.cycles, "homing cycles (home-all of five axes) per switch type and strategy")
       ->capture_default_str()->check(CLI::Range(0, 1'000'000));
-  app.add_option("--seed", options.seed, "seed of the switch draws and start positions")->capture_default_str();
+  app.add_option("--seed", options.seed, "seed of the switch draws and start positions")
+      ->capture_default_str()->check(ds402::cli::whole_number());
   app.add_option("--switch", switches, "switch types, comma-separated: micro_switch, inductive_proximity, optical")
-      ->capture_default_str();
+      ->delimiter(',')->check(CLI::IsMember(switches))->capture_default_str();
   app.add_option("--strategy", strategies,
-                 "strategies, comma-separated: switch_only, switch_index, and_wired, touch_probe")->capture_default_str();
+                 "strategies, comma-separated: switch_only, switch_index, and_wired, touch_probe")
+      ->delimiter(',')->check(CLI::IsMember(strategies))->capture_default_str();
   app.add_option("--hazard-steps", hazard_options.steps, "switch positions across one index period (0: no sweep)")
       ->capture_default_str()->check(CLI::Range(0, 10'000));
   app.add_option("--hazard-homings", hazard_options.homings, "homings per switch position")
@@ -74,39 +64,33 @@ int main(int argc, char** argv) {
   app.add_option("--min-wake-ms", min_wake_ms,
                  "the drives wake at most this often (virtual ms; each control cycle still runs at its own time)")
       ->capture_default_str()->check(CLI::Range(0.0, 100.0));
-  app.add_option("--config", config, "robot configuration")->capture_default_str();
+  app.add_option("--config", config,
+                 "robot configuration (default: DS402_CONFIG, else share/ds402/robot.toml beside "
+                 "the installed program)");
   app.add_option("--out", out_dir, "folder for summary.txt, cycles.csv, summary.json, hazard.csv, plots")
       ->capture_default_str();
   app.add_flag("--no-plots", no_plots, "do not write or run the gnuplot script");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return ds402::cli::exit_of_parse_error(app, e, common, argc, argv);
+  }
+  spdlog::set_default_logger(ds402::cli::make_logger(common, "study"));
 
+  // Every name passed CLI::IsMember of the lists above, which are the parsers' own names.
   options.switch_types.clear();
-  for (const std::string& s : split(switches)) {
-    const auto type = study::parse_switch_type(s);
-    if (!type) {
-      std::fprintf(stderr, "ds402-study: --switch %s: unknown switch type; use micro_switch, inductive_proximity or optical\n",
-                   s.c_str());
-      return kExitBadArguments;
-    }
-    options.switch_types.push_back(*type);
-  }
+  for (const std::string& s : switches)
+    options.switch_types.push_back(*study::parse_switch_type(s));
   options.strategies.clear();
-  for (const std::string& s : split(strategies)) {
-    const auto strategy = study::parse_strategy(s);
-    if (!strategy) {
-      std::fprintf(stderr,
-                   "ds402-study: --strategy %s: unknown strategy; use switch_only, switch_index, and_wired or touch_probe\n",
-                   s.c_str());
-      return kExitBadArguments;
-    }
-    options.strategies.push_back(*strategy);
-  }
+  for (const std::string& s : strategies)
+    options.strategies.push_back(*study::parse_strategy(s));
   options.min_wake_interval = std::chrono::microseconds(static_cast<std::int64_t>(min_wake_ms * 1000.0));
   hazard_options.min_wake_interval = options.min_wake_interval;
   hazard_options.threads = options.threads;
   hazard_options.seed = options.seed;
 
   try {
+    config = config::robot_config_path(config);
     const emulator::RobotSetup robot = emulator::load_robot_setup(config);
     const kinematics::RobotConfig kin = kinematics::load_robot_config(config);
     if (!kin.ok()) {

@@ -54,7 +54,9 @@ TEST_CASE("SocketCanBus::open names the ipc: bus when the kernel has no SocketCA
     CHECK(e.code() == BusErrc::CanNotSupported);
     CHECK_THAT(what, Catch::Contains("this kernel has no SocketCAN"));
     CHECK_THAT(what, Catch::Contains("socket(AF_CAN"));
-    CHECK_THAT(what, Catch::Contains("use --bus ipc:ds402, the userspace bus"));
+    // The library names the URI, not an option: ds402-can takes it as an argument.
+    CHECK_THAT(what, Catch::Contains("use the bus URI ipc:ds402 (the userspace bus) instead"));
+    CHECK_THAT(what, !Catch::Contains("--bus"));
     CHECK_THAT(what, Catch::Contains("can_raw"));
     CHECK_FALSE(SocketCanBus::interface_available("vcan0"));
     CHECK(SocketCanBus::unavailable_reason("vcan0").find("ipc:") != std::string::npos);

@@ -1,5 +1,7 @@
 #include <catch2/catch.hpp>
 
+#include <filesystem>
+
 #include "cia402/robot_config_reader.hpp"
 #include "config/config_table.hpp"
 #include "support/config_error_of.hpp"
@@ -64,6 +66,24 @@ TEST_CASE("robot config: reserved homing methods and duplicates are refused with
         std::string::npos);
   CHECK(error_of("[bus]\nuri = \"vcan0\"\n").find("at least one [[axis]]") != std::string::npos);
   CHECK(error_of("[[axis]]\nnode = 1\nnode_id = 3\n").find("axis[0].node_id: unknown key") != std::string::npos);
+}
+
+TEST_CASE("robot config: method 0 (no homing method assigned) is refused at configuration time",
+          "[config]") {
+  CHECK(error_of("[[axis]]\nnode = 1\n[axis.homing]\nmethod = 0\n")
+            .find("robot.toml:4: axis[0].homing.method: 0 is no homing method (CiA 402: none "
+                  "assigned); allowed: ") == 0);
+}
+
+TEST_CASE("robot config: a directory or a device as the file says what it is", "[config]") {
+  const auto dir = std::filesystem::temp_directory_path();
+  const std::string as_dir =
+      test_support::config_error_of([&] { cia402::load_robot_settings(dir.string()); });
+  CHECK_THAT(as_dir, Catch::Contains("is a directory, not a robot configuration file"));
+  const std::string as_device =
+      test_support::config_error_of([] { cia402::load_robot_settings("/dev/zero"); });
+  CHECK_THAT(as_device, Catch::Contains("/dev/zero: is not a regular file (a character device)"));
+  CHECK_THAT(as_device, !Catch::Contains("[[axis]]"));
 }
 
 TEST_CASE("robot config: home-all groups name every axis once", "[config]") {

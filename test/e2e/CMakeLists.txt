@@ -94,3 +94,16 @@ add_test(NAME "e2e: ds402-master trajectory against ds402-drive-emulator over ip
 set_tests_properties("e2e: ds402-master trajectory against ds402-drive-emulator over ipc:" PROPERTIES
   LABELS e2e
   TIMEOUT 400)
+
+# The command-line conventions of every program (cli/conventions.hpp): --version,
+# exit code 2 for usage errors, global options after the subcommand, JSON
+# failure documents, --log-level / SPDLOG_LEVEL, bad paths, the generated bash
+# completion and man page.
+add_test(NAME "e2e: every program follows the command-line conventions"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_conventions.sh ${PROJECT_VERSION}
+    ${PROJECT_SOURCE_DIR}/examples/robot.toml $<TARGET_FILE:ds402-master>
+    $<TARGET_FILE:ds402-drive-emulator> $<TARGET_FILE:ds402-can> $<TARGET_FILE:ds402-kinematics>
+    $<TARGET_FILE:ds402-study>)
+set_tests_properties("e2e: every program follows the command-line conventions" PROPERTIES
+  LABELS e2e
+  TIMEOUT 180)

@@ -32,6 +32,7 @@ m --json home-all > "$work/home.json" 2> "$work/home.err"
 status=$?
 [ $status -eq 0 ] || fail "home-all exited with $status"
 json_true '.ok == true and .message == "Home complete"' "$work/home.json"
+json_true '.schema == "ds402-master/home-all/1" and (.version | length) > 0' "$work/home.json"
 json_true '[.axes[] | select(.complete and .message == "Home complete")] | length == 5' "$work/home.json"
 json_true '[.axes[] | select(.switch_to_index.distance_counts > 0)] | length == 5' "$work/home.json"
 json_true '[.axes[] | select((.position_deg | fabs) < 3.6)] | length == 5' "$work/home.json"
@@ -48,7 +49,16 @@ m status > "$work/status.out" 2> "$work/status.err" || fail "status failed"
 m --json accuracy > "$work/accuracy.json" 2> "$work/accuracy.err" || fail "accuracy failed"
 json_true '.trajectory | length == 11' "$work/accuracy.json"
 m sdo read 3 6098 > "$work/sdo.out" 2> "$work/sdo.err" || fail "sdo read failed"
-grep -q "node 3 0x6098:00 = 0x05 (5)" "$work/sdo.out" || fail "sdo read 3 6098 did not show method 5"
+grep -q "node 3 0x6098:00 = 5  \[INTEGER8\]" "$work/sdo.out" ||
+  fail "sdo read 3 6098 did not show method 5 as the INTEGER8 of the drive's EDS"
+# 0x6064 is INTEGER32: a position below zero reads as a negative number, not as 0xFFFF....
+m sdo write 1 607A -24 > /dev/null 2> "$work/sdo_write.err" || fail "sdo write 1 607A -24 failed"
+m sdo read 1 607A > "$work/sdo_signed.out" 2> "$work/sdo_signed.err" || fail "sdo read 1 607A failed"
+grep -q "node 1 0x607A:00 = -24  \[INTEGER32\]" "$work/sdo_signed.out" ||
+  fail "sdo read 1 607A did not show -24 as INTEGER32"
+m --json sdo read 1 6064 > "$work/sdo_6064.json" 2> "$work/sdo_6064.err" || fail "sdo read 1 6064 failed"
+json_true '.schema == "ds402-master/sdo-read/1" and .type == "INTEGER32" and (.value | type) == "number"' \
+  "$work/sdo_6064.json"
 
 if [ -n "$client" ] && [ -n "$library" ]; then
   DS402_BUS=ipc:e2e DS402_CONFIG=$config timeout 20 "$client" "$library" > "$work/client.out" 2> "$work/client.err"

@@ -9,6 +9,7 @@ ds402_test(NAME test_master LABEL master
     test_faults.cpp
     test_probe_homing.cpp
     test_progress_display.cpp
+    test_sdo_value.cpp
     test_getabspos.cpp
     test_motion.cpp
     test_trajectory.cpp

@@ -1,6 +1,6 @@
 #pragma once
-// Where the master's programs and the GetAbsolutePosition library look when
-// they are told nothing: the bus and the robot configuration.
+// Where the master's programs and the GetAbsolutePosition library look for the
+// bus when they are told nothing (the robot configuration: config/data_files.hpp).
 
 #include <optional>
 #include <string>
@@ -17,9 +17,5 @@ std::string default_bus_uri();
 /// configuration's [bus] uri, else default_bus_uri().
 std::string choose_bus_uri(const std::optional<std::string>& given,
                            const cia402::RobotSettings& robot);
-
-/// The robot configuration read when none is named: the installed
-/// share/ds402/robot.toml if it exists, else the source tree's examples/robot.toml.
-std::string default_config_path();
 
 }  // namespace master

@@ -7,7 +7,7 @@
 #include <memory>
 
 #include "cia402/objects.hpp"
-#include "cli11.hpp"
+#include "cli/cli11.hpp"
 #include "commands.hpp"
 #include "kinematics/error_propagation.hpp"
 #include "kinematics/forward.hpp"
@@ -198,7 +198,7 @@ int cmd_accuracy(const Context& c, const std::string& reference) {
       }
       joints.push_back(j);
     }
-    put(json{{"ok", true},
+    put_document(c, json{{"ok", true},
              {"truth_available", truth.available},
              {"quantity", have_error ? "homing error propagation" : "pose deviation"},
              {"reference", have_error ? json(nullptr) : json(ref->name)},
@@ -206,8 +206,7 @@ int cmd_accuracy(const Context& c, const std::string& reference) {
              {"joints", joints},
              {"tool", {tool.x(), tool.y(), tool.z()}},
              {"trajectory", points},
-             {"worst_error_mm", worst}}
-            .dump(2));
+             {"worst_error_mm", worst}});
   } else {
     put(fmt::format("worst {} along the trajectory: {:.4f} mm",
                     have_error ? "tool error from the homing error" : "pose deviation", worst));

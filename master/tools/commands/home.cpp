@@ -9,7 +9,7 @@
 
 #include "arguments.hpp"
 #include "cia402/homing_method.hpp"
-#include "cli11.hpp"
+#include "cli/cli11.hpp"
 #include "commands.hpp"
 #include "homing_run.hpp"
 #include "master/homing_plan.hpp"
@@ -70,16 +70,15 @@ int cmd_home_plcopen(const Context& c, const cia402::AxisSettings& axis, const H
     homing.interrupt();
     return interrupted(c);
   }
+  const int code = r->report.complete ? kExitOk : exit_code_of(r->report.failure.kind, true);
   if (c.json) {
     json j = home_json(r->report);
     j["plcopen"] = plcopen_json(*r);
-    put(json{{"ok", r->report.complete}, {"axis", j}}.dump(2));
+    put_document(c, json{{"ok", r->report.complete}, {"axis", j}}, code, r->report.failure.text());
   } else {
     print_home(r->report);
   }
-  if (!r->report.complete)
-    return exit_code_of(r->report.failure.kind, true);
-  return kExitOk;
+  return code;
 }
 
 int cmd_home(const Context& c, const HomeArgs& a) {
@@ -161,13 +160,12 @@ int cmd_home(const Context& c, const HomeArgs& a) {
   });
   if (!r)
     return interrupted(c);
+  const int code = r->complete ? kExitOk : exit_code_of(r->failure.kind, true);
   if (c.json)
-    put(json{{"ok", r->complete}, {"axis", home_json(*r)}}.dump(2));
+    put_document(c, json{{"ok", r->complete}, {"axis", home_json(*r)}}, code, r->failure.text());
   else
     print_home(*r);
-  if (!r->complete)
-    return exit_code_of(r->failure.kind, true);
-  return kExitOk;
+  return code;
 }
 
 }  // namespace

@@ -7,7 +7,7 @@
 #include <memory>
 
 #include "cia402/homing_method.hpp"
-#include "cli11.hpp"
+#include "cli/cli11.hpp"
 #include "commands.hpp"
 #include "homing_run.hpp"
 #include "master/homing_plan.hpp"
@@ -71,16 +71,18 @@ int cmd_home_all(const Context& c, const HomeAllArgs& a) {
   });
   if (!r)
     return interrupted(c);
+  const int code = r->complete() ? kExitOk : exit_code_of(r->failure.kind, true);
   if (c.json) {
     json axes = json::array();
     for (const auto& axis : r->axes)
       axes.push_back(home_json(axis));
-    put(json{{"ok", r->complete()},
-             {"message", r->complete() ? "Home complete" : r->failure.text()},
-             {"duration_s", std::chrono::duration<double>(r->duration).count()},
-             {"groups", r->groups},
-             {"axes", axes}}
-            .dump(2));
+    put_document(c,
+                 json{{"ok", r->complete()},
+                      {"message", r->complete() ? "Home complete" : r->failure.text()},
+                      {"duration_s", std::chrono::duration<double>(r->duration).count()},
+                      {"groups", r->groups},
+                      {"axes", axes}},
+                 code, r->failure.text());
   } else {
     for (const auto& axis : r->axes)
       print_home(axis);
@@ -88,9 +90,7 @@ int cmd_home_all(const Context& c, const HomeAllArgs& a) {
                                     std::chrono::duration<double>(r->duration).count())
                       : fmt::format("home-all FAILED: {}", r->failure.text()));
   }
-  if (!r->complete())
-    return exit_code_of(r->failure.kind, true);
-  return kExitOk;
+  return code;
 }
 
 }  // namespace

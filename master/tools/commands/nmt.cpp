@@ -7,7 +7,7 @@
 #include <memory>
 
 #include "arguments.hpp"
-#include "cli11.hpp"
+#include "cli/cli11.hpp"
 #include "commands.hpp"
 
 namespace ds402_master {
@@ -49,7 +49,7 @@ int cmd_nmt(const Context& c, const NmtArgs& a) {
   s.run_for(20ms);  // let the frame leave before the bus closes
   const std::string who = node == 0 ? "all nodes" : fmt::format("node {}", node);
   if (c.json)
-    put(json{{"ok", true}, {"command", a.command}, {"node", node}}.dump(2));
+    put_document(c, json{{"ok", true}, {"command", a.command}, {"node", node}});
   else
     put(fmt::format("NMT {} sent to {}", canopen::to_string(it->second), who));
   return kExitOk;

@@ -3,7 +3,7 @@
 
 #include <fmt/format.h>
 
-#include "cli11.hpp"
+#include "cli/cli11.hpp"
 #include "commands.hpp"
 #include "readings.hpp"
 
@@ -43,11 +43,13 @@ int cmd_positions(const Context& c) {
       }
     }
   }
+  const int code = exit_code_of(failure.kind, false);
   if (c.json)
-    put(json{{"ok", !failure}, {"axes", axes}, {"error", failure_json(failure)}}.dump(2));
+    put_document(c, json{{"ok", !failure}, {"axes", axes}, {"failure", failure_json(failure)}}, code,
+                 failure.text());
   if (failure) {
     print_error(failure.text());
-    return exit_code_of(failure.kind, false);
+    return code;
   }
   return kExitOk;
 }

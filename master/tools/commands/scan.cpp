@@ -10,7 +10,7 @@
 
 #include "arguments.hpp"
 #include "cia402/objects.hpp"
-#include "cli11.hpp"
+#include "cli/cli11.hpp"
 #include "commands.hpp"
 
 namespace ds402_master {
@@ -73,14 +73,19 @@ int cmd_scan(const Context& c, const ScanArgs& a) {
       missing.push_back(fmt::format("node {} ({})", axis.node, axis.name));
     }
   }
+  const std::string silent =
+      missing.empty() ? std::string()
+                      : fmt::format("configured but silent: {}; check their power, node-IDs and "
+                                    "the bus {}",
+                                    fmt::join(missing, ", "), c.bus_uri);
+  const int code = missing.empty() ? kExitOk : kExitMissingNode;
   if (c.json)
-    put(json{{"ok", missing.empty()}, {"nodes", doc}}.dump(2));
+    put_document(c, json{{"ok", missing.empty()}, {"nodes", doc}}, code, silent);
   else
     put(fmt::format("{} node(s) answered", found->size()));
   if (!missing.empty()) {
-    print_error(fmt::format("configured but silent: {}; check their power, node-IDs and the bus {}",
-                            fmt::join(missing, ", "), c.bus_uri));
-    return kExitMissingNode;
+    print_error(silent);
+    return code;
   }
   return kExitOk;
 }

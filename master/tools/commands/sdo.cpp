@@ -1,12 +1,17 @@
 // ds402-master sdo read / write: one SDO upload or download (CiA 301 §7.2.4.3)
-// of an object of a node, the value typed by --type (sdo_value.hpp).
+// of an object of a node. The value's type is --type, else the object's type
+// in the drive's EDS (--eds, else the installed ds402-drive.eds that
+// ds402-drive-emulator --write-eds wrote at build time), else guessed from
+// the size (sdo_value.hpp).
 
 #include <fmt/format.h>
 
 #include <memory>
 
 #include "arguments.hpp"
-#include "cli11.hpp"
+#include "canopen/eds.hpp"
+#include "config/data_files.hpp"
+#include "cli/cli11.hpp"
 #include "commands.hpp"
 #include "sdo_value.hpp"
 
@@ -19,7 +24,41 @@ struct SdoArgs {
   std::string address;
   std::string value;
   std::string type;
+  std::string eds;
 };
+
+/// The type of `a` in the EDS (`given`, else the installed drive EDS); nullopt
+/// when no EDS lists it. A given EDS that cannot be read is an error.
+std::optional<canopen::DataType> type_from_eds(const Context& c, const std::string& given,
+                                               std::uint8_t node, ObjectAddress a,
+                                               std::string& error) {
+  std::string path = given;
+  if (path.empty()) {
+    const auto file = config::data_file("ds402-drive.eds");
+    if (!file)
+      return std::nullopt;
+    path = file->string();
+  }
+  try {
+    const canopen::Eds eds = canopen::read_eds_file(path, node);
+    for (const auto& object : eds.objects) {
+      if (object.index != a.index)
+        continue;
+      for (const auto& entry : object.entries) {
+        if (entry.sub_index == a.sub)
+          return entry.spec.type;
+      }
+    }
+  } catch (const canopen::EdsError& e) {
+    if (!given.empty())
+      error = fmt::format("--eds {}: {}; give a readable EDS", given, e.what());
+    else
+      c.logger->warn("the drive EDS {} is unusable ({}); the value's type is guessed from its "
+                     "size",
+                     path, e.what());
+  }
+  return std::nullopt;
+}
 
 int cmd_sdo(const Context& c, bool write, const SdoArgs& a) {
   const auto node = parse_node(c.robot, a.node);
@@ -40,6 +79,14 @@ int cmd_sdo(const Context& c, bool write, const SdoArgs& a) {
     type = parse_type_name(a.type);
     if (!type) {
       print_error(fmt::format("--type {}: unknown; use one of {}", a.type, type_names()));
+      return kExitBadArguments;
+    }
+  }
+  if (!type) {
+    std::string error;
+    type = type_from_eds(c, a.eds, *node, *address, error);
+    if (!error.empty()) {
+      print_error(error);
       return kExitBadArguments;
     }
   }
@@ -81,20 +128,21 @@ int cmd_sdo(const Context& c, bool write, const SdoArgs& a) {
     if (!r->result)
       return fail(r->result);
     const DecodedValue v = decode_value(r->data, type);
+    const std::string type_name = type ? std::string(canopen::data_type_name(*type)) : "";
     if (c.json) {
-      put(json{{"ok", true},
-               {"node", *node},
-               {"index", fmt::format("0x{:04X}", address->index)},
-               {"sub", address->sub},
-               {"value", v.value},
-               {"bytes", hex_bytes(r->data)}}
-              .dump(2));
+      put_document(c, json{{"ok", true},
+                           {"node", *node},
+                           {"index", fmt::format("0x{:04X}", address->index)},
+                           {"sub", address->sub},
+                           {"type", type ? json(type_name) : json(nullptr)},
+                           {"value", v.value},
+                           {"bytes", hex_bytes(r->data)}});
     } else {
-      put(fmt::format("{} = {}", where, v.text));
+      put(fmt::format("{} = {}{}", where, v.text, type ? fmt::format("  [{}]", type_name) : ""));
     }
     return kExitOk;
   }
-  // Without --type, the object's own size (read first) decides the encoding.
+  // Without a type (--type, the EDS), the object's own size (read first) decides the encoding.
   std::size_t size = 4;
   if (!type) {
     const auto r =
@@ -117,12 +165,11 @@ int cmd_sdo(const Context& c, bool write, const SdoArgs& a) {
   if (!w->result)
     return fail(w->result);
   if (c.json) {
-    put(json{{"ok", true},
+    put_document(c, json{{"ok", true},
              {"node", *node},
              {"index", fmt::format("0x{:04X}", address->index)},
              {"sub", address->sub},
-             {"bytes", hex_bytes(*bytes)}}
-            .dump(2));
+             {"bytes", hex_bytes(*bytes)}});
   } else {
     put(fmt::format("{} written: {}", where, hex_bytes(*bytes)));
   }
@@ -139,7 +186,12 @@ void add_sdo(CLI::App& app, std::vector<Command>& out) {
   read->add_option("node", a->node, "node-ID or axis name")->required();
   read->add_option("index", a->address, "INDEX[:SUB], index hex, sub-index decimal (6099:1)")
       ->required();
-  read->add_option("--type", a->type, "u8 u16 u32 u64 i8 i16 i32 i64 f32 f64 str bytes");
+  read->add_option("--type", a->type,
+                   "u8 u16 u32 u64 i8 i16 i32 i64 f32 f64 str bytes (default: the object's type "
+                   "in the EDS, else by its size)");
+  read->add_option("--eds", a->eds,
+                   "the device's EDS, for the objects' types (default: the installed "
+                   "ds402-drive.eds)");
   auto* write = sdo->add_subcommand("write", "SDO download");
   write->add_option("node", a->node, "node-ID or axis name")->required();
   write->add_option("index", a->address, "INDEX[:SUB]")->required();
@@ -149,7 +201,10 @@ void add_sdo(CLI::App& app, std::vector<Command>& out) {
       ->required();
   write->add_option("--type", a->type,
                     "u8 u16 u32 u64 i8 i16 i32 i64 f32 f64 str bytes (default: the "
-                    "object's size, read first)");
+                    "object's type in the EDS, else its size, read first)");
+  write->add_option("--eds", a->eds,
+                    "the device's EDS, for the objects' types (default: the installed "
+                    "ds402-drive.eds)");
   out.push_back({read, [a](const Context& c) { return cmd_sdo(c, false, *a); }});
   out.push_back({write, [a](const Context& c) { return cmd_sdo(c, true, *a); }});
 }

@@ -5,7 +5,7 @@
 
 #include <chrono>
 
-#include "cli11.hpp"
+#include "cli/cli11.hpp"
 #include "commands.hpp"
 #include "readings.hpp"
 
@@ -56,11 +56,12 @@ int cmd_status(const Context& c) {
           n.nmt_state ? canopen::to_string(*n.nmt_state) : "no heartbeat", n.error_text));
     }
   }
+  const int code = exit_code_of(first.kind, false);
   if (c.json)
-    put(json{{"ok", !first}, {"axes", doc}}.dump(2));
+    put_document(c, json{{"ok", !first}, {"axes", doc}}, code, first.text());
   if (first) {
     print_error(first.text());
-    return exit_code_of(first.kind, false);
+    return code;
   }
   return kExitOk;
 }

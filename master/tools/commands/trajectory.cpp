@@ -8,7 +8,7 @@
 #include <fstream>
 #include <memory>
 
-#include "cli11.hpp"
+#include "cli/cli11.hpp"
 #include "commands.hpp"
 #include "homing_run.hpp"
 #include "master/homing_plan.hpp"
@@ -131,12 +131,11 @@ int cmd_trajectory(const Context& c, const TrajectoryArgs& a) {
       put(fmt::format("plot: {}", a.plot));
   }
   if (c.json) {
-    put(json{{"ok", true},
+    put_document(c, json{{"ok", true},
              {"mode", a.mode},
              {"repeat", a.repeat},
              {"runs", docs},
-             {"summary", repeat_summary_json(runs)}}
-            .dump(2));
+             {"summary", repeat_summary_json(runs)}});
   }
   return kExitOk;
 }
