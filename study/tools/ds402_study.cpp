@@ -12,13 +12,8 @@
 // `merge` checks that shards belong together (study/shard.hpp) and writes
 // the report of the whole study from their rows.
 
-// GCC 12 reports a null dereference inside CLI11's own string splitting
-// (CLI::detail::split, inlined here); the pragma covers that header only.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wnull-dereference"
-#include <CLI/CLI.hpp>
-#pragma GCC diagnostic pop
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <chrono>
@@ -37,10 +32,12 @@
 #include <vector>
 
 #include "cia402/config_table.hpp"
+#include "cli/cli11.hpp"
+#include "cli/conventions.hpp"
+#include "config/data_files.hpp"
 #include "config/version.hpp"
 #include "emulator/physics_config.hpp"
 #include "kinematics/config.hpp"
-#include "master/defaults.hpp"
 #include "study/accuracy_study.hpp"
 #include "study/hazard_sweep.hpp"
 #include "study/shard.hpp"
@@ -49,23 +46,13 @@
 
 namespace {
 
-constexpr int kExitBadArguments = 2;
+constexpr int kExitBadArguments = ds402::cli::kExitUsage;
 constexpr int kExitFailed = 5;
 
 /// A user's mistake: the message and exit 2.
 struct BadInput : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
-
-std::vector<std::string> split(const std::string& text) {
-  std::vector<std::string> parts;
-  std::stringstream in(text);
-  for (std::string part; std::getline(in, part, ',');) {
-    if (!part.empty())
-      parts.push_back(part);
-  }
-  return parts;
-}
 
 std::string read_bytes(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
@@ -261,21 +248,23 @@ int merge(const std::vector<std::string>& shard_dirs, const std::string& out_dir
 int main(int argc, char** argv) {
   CLI::App app{"The accuracy study: homing error and tool error of the paper's robot, per switch type and "
                "homing strategy, through the real master and emulated drives on virtual time"};
-  app.set_version_flag("--version", std::string(ds402::kVersion));
+  ds402::cli::Common common{"ds402-study"};
+  ds402::cli::add_conventions(app, common);
   RunArguments args;
-  args.config = master::default_config_path();
   args.out_dir = "accuracy-study";
-  std::string switches = "micro_switch,inductive_proximity,optical";
-  std::string strategies = "switch_only,switch_index,and_wired,touch_probe";
+  std::vector<std::string> switches = {"micro_switch", "inductive_proximity", "optical"};
+  std::vector<std::string> strategies = {"switch_only", "switch_index", "and_wired", "touch_probe"};
   double min_wake_ms = 10.0;
   bool no_plots = false;
   app.add_option("--cycles", args.options.cycles, "homing cycles (home-all of five axes) per switch type and strategy")
       ->capture_default_str()->check(CLI::Range(0, 1'000'000));
-  app.add_option("--seed", args.options.seed, "seed of the switch draws and start positions")->capture_default_str();
+  app.add_option("--seed", args.options.seed, "seed of the switch draws and start positions")
+      ->capture_default_str()->check(ds402::cli::whole_number());
   app.add_option("--switch", switches, "switch types, comma-separated: micro_switch, inductive_proximity, optical")
-      ->capture_default_str();
+      ->delimiter(',')->check(CLI::IsMember(switches))->capture_default_str();
   app.add_option("--strategy", strategies,
-                 "strategies, comma-separated: switch_only, switch_index, and_wired, touch_probe")->capture_default_str();
+                 "strategies, comma-separated: switch_only, switch_index, and_wired, touch_probe")
+      ->delimiter(',')->check(CLI::IsMember(strategies))->capture_default_str();
   app.add_option("--hazard-steps", args.hazard.steps, "switch positions across one index period (0: no sweep)")
       ->capture_default_str()->check(CLI::Range(0, 10'000));
   app.add_option("--hazard-homings", args.hazard.homings, "homings per switch position")
@@ -289,7 +278,9 @@ int main(int argc, char** argv) {
   app.add_option("--min-wake-ms", min_wake_ms,
                  "the drives wake at most this often (virtual ms; each control cycle still runs at its own time)")
       ->capture_default_str()->check(CLI::Range(0.0, 100.0));
-  app.add_option("--config", args.config, "robot configuration")->capture_default_str();
+  app.add_option("--config", args.config,
+                 "robot configuration (default: DS402_CONFIG, else share/ds402/robot.toml beside "
+                 "the installed program)");
   app.add_option("--out", args.out_dir,
                  "folder for manifest.json, robot.toml, cycles.csv, summary.txt, summary.json, hazard.csv, plots")
       ->capture_default_str();
@@ -308,28 +299,26 @@ int main(int argc, char** argv) {
   merge_command->add_option("dirs", merge_dirs, "the shards' --out folders")->required()->check(CLI::ExistingDirectory);
   merge_command->add_option("--out", merge_out, "folder for the merged study")->required();
   merge_command->add_flag("--no-plots", merge_no_plots, "do not write or run the gnuplot script");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return ds402::cli::exit_of_parse_error(app, e, common, argc, argv);
+  }
+  spdlog::set_default_logger(ds402::cli::make_logger(common, "study"));
 
   try {
     if (merge_command->parsed())
       return merge(merge_dirs, merge_out, !merge_no_plots);
 
     args.plots = !no_plots;
+    args.config = config::robot_config_path(args.config);
+    // Every name passed CLI::IsMember of the lists above, which are the parsers' own names.
     args.options.switch_types.clear();
-    for (const std::string& s : split(switches)) {
-      const auto type = study::parse_switch_type(s);
-      if (!type)
-        throw BadInput(fmt::format("--switch {}: unknown switch type; use micro_switch, inductive_proximity or optical", s));
-      args.options.switch_types.push_back(*type);
-    }
+    for (const std::string& s : switches)
+      args.options.switch_types.push_back(*study::parse_switch_type(s));
     args.options.strategies.clear();
-    for (const std::string& s : split(strategies)) {
-      const auto strategy = study::parse_strategy(s);
-      if (!strategy)
-        throw BadInput(
-            fmt::format("--strategy {}: unknown strategy; use switch_only, switch_index, and_wired or touch_probe", s));
-      args.options.strategies.push_back(*strategy);
-    }
+    for (const std::string& s : strategies)
+      args.options.strategies.push_back(*study::parse_strategy(s));
     args.options.min_wake_interval = std::chrono::microseconds(static_cast<std::int64_t>(min_wake_ms * 1000.0));
     args.hazard.min_wake_interval = args.options.min_wake_interval;
     args.hazard.threads = args.options.threads;

@@ -142,6 +142,19 @@ set_tests_properties("e2e: ds402-master homes 127 axes over ipc:, the emulator's
   DISABLED TRUE
   TIMEOUT 400)
 
+# The command-line conventions of every program (cli/conventions.hpp): --version,
+# exit code 2 for usage errors, global options after the subcommand, JSON
+# failure documents, --log-level / SPDLOG_LEVEL, bad paths, the generated bash
+# completion and man page.
+add_test(NAME "e2e: every program follows the command-line conventions"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_conventions.sh ${PROJECT_VERSION}
+    ${PROJECT_SOURCE_DIR}/examples/robot.toml $<TARGET_FILE:ds402-master>
+    $<TARGET_FILE:ds402-drive-emulator> $<TARGET_FILE:ds402-can> $<TARGET_FILE:ds402-kinematics>
+    $<TARGET_FILE:ds402-study>)
+set_tests_properties("e2e: every program follows the command-line conventions" PROPERTIES
+  LABELS e2e
+  TIMEOUT 180)
+
 # The end-to-end tests run real processes on the wall clock: CTest runs them one
 # at a time (RUN_SERIAL), while the virtual-time tests share the cores
 # (CMakePresets.json: "jobs"). Set here for every test of this folder, so a new
