@@ -13,7 +13,9 @@
 //
 // Bus: --bus, else the configuration's [bus] uri, else vcan0 when that
 // interface is up, else ipc:ds402. On ipc: the emulator serves the hub itself
-// when none is running (${DS402_IPC_DIR:-/tmp/ds402-ipc}/NAME.sock).
+// when none is running (${DS402_IPC_DIR:-/tmp/ds402-ipc}/NAME.sock); a hub of
+// another process that goes away is reconnected to (50 ms, doubling to 2 s),
+// the drives keeping their state (and reacting per 0x6007) meanwhile.
 //
 // Configuration: --config, else examples/robot.toml: first the installed copy
 // <prefix>/share/ds402/robot.toml next to the program's <prefix>/bin, then the
@@ -59,6 +61,7 @@
 #include "canopen/eds.hpp"
 #include "canopen/ipc_hub.hpp"
 #include "canopen/realtime_executor.hpp"
+#include "canopen/reconnecting_bus.hpp"
 #include "canopen/sim_bus.hpp"
 #include "canopen/sim_executor.hpp"
 #include "canopen/socketcan_bus.hpp"
@@ -270,7 +273,8 @@ int run(const Options& o) {
   std::unique_ptr<emulator::EmulatedRobot> robot;
   try {
     robot = std::make_unique<emulator::EmulatedRobot>(
-        setup, nodes, executor, [&](std::uint8_t) { return canopen::open_bus(uri); }, log, drive_options);
+        setup, nodes, executor, [&](std::uint8_t) { return canopen::open_reconnecting(uri, log); }, log,
+        drive_options);
   } catch (const std::system_error& e) {
     error(fmt::format("cannot open the bus: {}", e.what()));
     return kBusError;
@@ -279,8 +283,10 @@ int run(const Options& o) {
     return kBadArguments;
   }
 
-  // The bus going away for good (a hub run by another process, a removed
-  // SocketCAN interface) ends the emulator with a bus error.
+  // The bus going away for good (a removed SocketCAN interface) ends the
+  // emulator with a bus error. An ipc: hub run by another process that goes
+  // away is reconnected to (ReconnectingBus: 50 ms doubling to 2 s); the
+  // drives keep their state meanwhile, and react per 0x6007.
   int result = kOk;
   std::function<void()> check_bus = [&] {
     for (const auto& drive : robot->drives()) {

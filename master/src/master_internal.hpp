@@ -18,6 +18,9 @@ struct Master::NodeState {
   std::unique_ptr<canopen::SdoClient> sdo;
   std::optional<std::uint16_t> controlword;  ///< the last one written
   std::optional<canopen::EmcyMessage> last_emcy;
+  /// Why two devices answer as this node-ID (two boot-ups for one reset,
+  /// twice; heartbeats of two producers), in words; empty: none seen.
+  std::string duplicate;
 };
 
 struct Master::Watch {

@@ -14,7 +14,7 @@
 //
 // Exit codes (kExit* below): 0 success, 2 bad arguments or configuration,
 // 3 bus error, 4 missing node, 5 homing failed, 6 device error (SDO abort,
-// wrong device, state not reached), 130 interrupted.
+// wrong device, state not reached, two devices on one node-ID), 130 interrupted.
 
 #include <signal.h>
 #include <unistd.h>
@@ -46,6 +46,7 @@
 #include "canopen/bus_uri.hpp"
 #include "canopen/od_communication.hpp"
 #include "canopen/realtime_executor.hpp"
+#include "canopen/reconnecting_bus.hpp"
 #include "cia402/config_table.hpp"
 #include "cia402/objects.hpp"
 #include "kinematics/config.hpp"
@@ -124,6 +125,8 @@ int exit_code_of(master::FailureKind kind, bool homing) {
       return kExitMissingNode;
     case FailureKind::BadArgument:
       return kExitBadArguments;
+    case FailureKind::DuplicateNode:
+      return kExitDeviceError;
     case FailureKind::HomingError:
     case FailureKind::HomingTimeout:
     case FailureKind::HomingInterrupted:
@@ -153,13 +156,32 @@ struct Session {
 
   explicit Session(const Context& c) {
     const auto uri = canopen::BusUri::parse(c.bus_uri);
-    bus = canopen::open_bus(uri);
+    bus = canopen::open_reconnecting(uri, c.logger);  // an ipc: hub that restarts is reconnected to
     master::MasterOptions options;
     options.expected_identity = master::expected_identities(c.robot);  // 0x1018 keys of the axes
     master = std::make_unique<master::Master>(executor, *bus, c.robot, options, c.logger);
     g_executor.store(&executor);
   }
-  ~Session() { g_executor.store(nullptr); }
+  // A command that ends on purpose hands the drives back (Master::release: they
+  // stop consuming the master's heartbeat); one ended by a signal, or a killed
+  // process, leaves them to their 0x6007 reaction.
+  ~Session() {
+    if (!g_interrupted.load()) {
+      try {
+        bool released = false;
+        master->release([&](const master::Failure&) {
+          released = true;
+          executor.stop();
+        });
+        const auto deadline = executor.now() + 1s;
+        while (!released && !g_interrupted.load() && executor.now() < deadline)
+          executor.run_for(deadline - executor.now());
+      } catch (const std::exception& e) {
+        print_error(fmt::format("while handing the drives back: {}", e.what()));
+      }
+    }
+    g_executor.store(nullptr);
+  }
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
@@ -453,6 +475,7 @@ int cmd_scan(const Context& c, const std::string& node_set, int timeout_ms) {
            {"axis", axis != nullptr ? json(axis->name) : json(nullptr)},
            {"device_type", fmt::format("0x{:08X}", e.device_type)},
            {"device_name", e.device_name}};
+    j["duplicate"] = e.duplicate.empty() ? json(nullptr) : json(e.duplicate);
     if (e.identity) {
       j["identity"] = {{"vendor_id", e.identity->vendor_id},
                        {"product_code", e.identity->product_code},
@@ -466,8 +489,12 @@ int cmd_scan(const Context& c, const std::string& node_set, int timeout_ms) {
           axis != nullptr ? axis->name : "-", e.device_type,
           e.device_type == cia402::od::kDeviceTypeServoDrive ? " (CiA 402 servo drive)" : "",
           e.identity ? identity_text(*e.identity) : "identity unreadable", e.device_name));
+      if (!e.duplicate.empty())
+        put(fmt::format("node {}: two devices answer ({})", e.node, e.duplicate));
     }
   }
+  const auto duplicates = std::count_if(found->begin(), found->end(),
+                                        [](const auto& e) { return !e.duplicate.empty(); });
   std::vector<std::string> missing;
   for (const auto& a : c.robot.axes) {
     if (std::none_of(found->begin(), found->end(),
@@ -476,9 +503,15 @@ int cmd_scan(const Context& c, const std::string& node_set, int timeout_ms) {
     }
   }
   if (c.json)
-    put(json{{"ok", missing.empty()}, {"nodes", doc}}.dump(2));
+    put(json{{"ok", missing.empty() && duplicates == 0}, {"nodes", doc}}.dump(2));
   else
     put(fmt::format("{} node(s) answered", found->size()));
+  if (duplicates > 0) {
+    print_error(fmt::format("{} node-ID(s) answered by two devices; give each device its own "
+                            "node-ID (the drive's setting, or LSS)",
+                            duplicates));
+    return kExitDeviceError;
+  }
   if (!missing.empty()) {
     print_error(fmt::format("configured but silent: {}; check their power, node-IDs and the bus {}",
                             fmt::join(missing, ", "), c.bus_uri));
@@ -1448,7 +1481,7 @@ int main(int argc, char** argv) {
   app.footer(fmt::format(
       "Bus URIs:\n{}\n\nExit codes: 0 success, 2 bad arguments or configuration, 3 bus error, "
       "4 missing node, 5 homing failed, 6 device error (SDO abort, wrong device, state not "
-      "reached), 130 interrupted.",
+      "reached, two devices on one node-ID), 130 interrupted.",
       canopen::bus_uri_forms()));
   app.require_subcommand(1);
   Context c;
