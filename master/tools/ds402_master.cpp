@@ -159,6 +159,10 @@ struct Session {
     bus = canopen::open_reconnecting(uri, c.logger);  // an ipc: hub that restarts is reconnected to
     master::MasterOptions options;
     options.expected_identity = master::expected_identities(c.robot);  // 0x1018 keys of the axes
+    // This program runs without real-time priority, on machines it shares: a
+    // stall of a few hundred ms must not read as a dead master, so the drives
+    // wait 10 heartbeat periods, not the library's 3.
+    options.drive_heartbeat_consumer_ms = 1000;
     master = std::make_unique<master::Master>(executor, *bus, c.robot, options, c.logger);
     g_executor.store(&executor);
   }

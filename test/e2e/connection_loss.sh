@@ -3,7 +3,8 @@
 # connection to the drives (docs/FAULTS.md "The master's connection"):
 #  - ds402-master killed with SIGKILL during home-all: every drive stops on
 #    its own (bring-up made it consume the master's heartbeat, 0x1016:1, and
-#    its 0x6007 = 3 quick-stops on the loss): Switch on disabled, 0x606C = 0,
+#    its 0x6007 = 3 quick-stops on the loss, 1 s after the last heartbeat):
+#    Switch on disabled, 0x606C = 0,
 #    and the emulator's log says why. (The bound, consumer time plus stop
 #    ramp, is pinned exactly on virtual time in test_master; here the wait is
 #    only bounded.)
