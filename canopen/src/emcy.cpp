@@ -311,6 +311,16 @@ EmcyConsumer::EmcyConsumer(std::shared_ptr<spdlog::logger> logger)
   cob_ids_[0].value = CobIdEntry::kInvalidBit;
   for (std::uint32_t node = 1; node < cob_ids_.size(); ++node)
     cob_ids_[node].value = kEmcyPredefinedBase + node;
+  index_cob_ids();
+}
+
+void EmcyConsumer::index_cob_ids() {
+  standard_ids_.reset();
+  for (std::size_t node = 1; node < cob_ids_.size(); ++node) {
+    const CobIdEntry cob = cob_ids_[node];
+    if (!cob.invalid() && !cob.extended())
+      standard_ids_.set(cob.can_id() & kStandardIdMask);
+  }
 }
 
 ParamStatus EmcyConsumer::set_consumer_cob_id(std::uint8_t node, std::uint32_t value) {
@@ -320,6 +330,7 @@ ParamStatus EmcyConsumer::set_consumer_cob_id(std::uint8_t node, std::uint32_t v
   if (!entry.invalid() && !is_usable_cob_id(entry))
     return ParamStatus::InvalidValue;
   cob_ids_[node] = entry;
+  index_cob_ids();
   return ParamStatus::Ok;
 }
 
@@ -331,6 +342,8 @@ std::optional<std::uint32_t> EmcyConsumer::consumer_cob_id(std::uint8_t node) co
 
 void EmcyConsumer::on_frame(const Frame& frame, TimePoint now, FrameSink&) {
   if (!active_ || frame.is_remote() || frame.is_error() || frame.is_fd())
+    return;
+  if (!frame.is_extended() && !standard_ids_.test(frame.id & kStandardIdMask))
     return;
   for (std::size_t node = 1; node < cob_ids_.size(); ++node) {
     const CobIdEntry cob = cob_ids_[node];

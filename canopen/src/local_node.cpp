@@ -156,6 +156,23 @@ LocalNode::LocalNode(ObjectDictionary& dict, std::uint8_t node_id,
   subscriptions_.bind(dict_);
   wire_parameters();
   load_parameters();
+
+  // The COB-IDs of the acceptance filters (see the header).
+  const ChangeCallback acceptance_changed = [this](const Entry&) { update_acceptance(); };
+  const auto watch = [&](std::uint16_t index, std::uint8_t sub) {
+    if (dict_.find(index, sub) != nullptr)
+      subscriptions_.add(index, sub, acceptance_changed);
+  };
+  watch(od::k1005_cob_id_sync, 0);
+  watch(k1012_cob_id_time, 0);
+  watch(od::k1200_sdo_server_parameter, od::k1200_cob_id_client_to_server);
+  for (std::uint8_t s = 1; s <= heartbeat_consumer_.entry_count(); ++s)
+    watch(od::k1016_consumer_heartbeat_time, s);
+  for (std::size_t n = 0; n < rpdos_.size(); ++n)
+    watch(static_cast<std::uint16_t>(kRpdoCommunicationBase + n), od::kPdoCobId);
+  for (std::size_t n = 0; n < tpdos_.size(); ++n)
+    watch(static_cast<std::uint16_t>(kTpdoCommunicationBase + n), od::kPdoCobId);
+  update_acceptance();
 }
 
 LocalNode::~LocalNode() {
@@ -315,6 +332,65 @@ void LocalNode::load_parameters() {
     (void)nmt_.set_error_behaviour(
         static_cast<std::uint8_t>(u32(k1029_error_behaviour, k1029_communication_error, 0)));
   }
+}
+
+// ---- acceptance filters ------------------------------------------------------------
+
+void LocalNode::update_acceptance() {
+  // Read from the OD (a subscription may run before the engine's own) and
+  // from the engines (one may hold a value it kept after refusing one): the
+  // union never misses a frame either listens to.
+  std::vector<std::uint32_t> ids{kCobIdNmt, cob_id(FunctionCode::Heartbeat, node_id_)};
+  const auto od_value = [this](std::uint16_t index, std::uint8_t sub) -> std::optional<std::uint32_t> {
+    const Entry* e = dict_.find(index, sub);
+    if (e == nullptr || e->size() != 4)
+      return std::nullopt;
+    return static_cast<std::uint32_t>(load_le(e->bytes().data(), 4));
+  };
+  const auto add = [&ids](std::optional<std::uint32_t> cob) {
+    if (cob && (*cob & od::kCobIdExtended) == 0)
+      ids.push_back(*cob & kStandardIdMask);
+  };
+  add(od_value(od::k1005_cob_id_sync, 0));
+  add(sync_consumer_.cob_id());
+  add(od_value(k1012_cob_id_time, 0));
+  add(time_stamp_.cob_id());
+  add(od_value(od::k1200_sdo_server_parameter, od::k1200_cob_id_client_to_server));
+  add(sdo_.request_cob_id());
+  for (std::uint8_t s = 1; s <= heartbeat_consumer_.entry_count(); ++s) {
+    if (const auto v = od_value(od::k1016_consumer_heartbeat_time, s)) {
+      const auto node = static_cast<std::uint8_t>((*v >> 16) & 0xFFU);
+      if (is_valid_node_id(node))
+        ids.push_back(cob_id(FunctionCode::Heartbeat, node));
+    }
+    if (const auto e = heartbeat_consumer_.entry(s); e && is_valid_node_id(e->node))
+      ids.push_back(cob_id(FunctionCode::Heartbeat, e->node));
+  }
+  for (std::size_t n = 0; n < rpdos_.size(); ++n) {
+    add(od_value(static_cast<std::uint16_t>(kRpdoCommunicationBase + n), od::kPdoCobId));
+    add(rpdos_[n]->communication().cob_id);
+  }
+  for (std::size_t n = 0; n < tpdos_.size(); ++n) {
+    add(od_value(static_cast<std::uint16_t>(kTpdoCommunicationBase + n), od::kPdoCobId));
+    add(tpdos_[n]->communication().cob_id);
+  }
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+
+  std::vector<Filter> filters;
+  filters.reserve(ids.size() + 1);
+  for (const std::uint32_t id : ids) {
+    filters.push_back(Filter{.id = id, .mask = kStandardIdMask, .match_extended = true, .extended = false});
+  }
+  filters.push_back(Filter{.id = 0, .mask = 0, .match_extended = true, .extended = true});
+  const auto same = [](const Filter& a, const Filter& b) {
+    return a.id == b.id && a.mask == b.mask && a.match_extended == b.match_extended && a.extended == b.extended;
+  };
+  if (std::equal(filters.begin(), filters.end(), acceptance_.begin(), acceptance_.end(), same))
+    return;
+  acceptance_ = std::move(filters);
+  if (on_acceptance_change_)
+    on_acceptance_change_();
 }
 
 // ---- NMT ------------------------------------------------------------------------

@@ -126,8 +126,9 @@ void Rpdo::set_fault(RpdoFault fault, bool active, std::uint8_t received, TimePo
 
 void Rpdo::on_frame(const Frame& frame, TimePoint now, FrameSink&) {
   now_ = now;
-  if (!operating() || frame.is_remote() || frame.is_error() || frame.is_fd() ||
-      frame.is_extended() || frame.id != comm_.can_id()) {
+  // The CAN-ID first: almost every frame on a bus is for another engine.
+  if (frame.id != comm_.can_id() || frame.is_remote() || frame.is_error() || frame.is_fd() ||
+      frame.is_extended() || !operating()) {
     return;
   }
   ++counters_.received;
@@ -221,6 +222,8 @@ void Rpdo::on_time(TimePoint now, FrameSink&) {
 }
 
 std::optional<TimePoint> Rpdo::next_deadline() const {
+  if (!deadline_)
+    return std::nullopt;  // asked after every frame and timer: the cheap test first
   return operating() ? deadline_ : std::nullopt;
 }
 

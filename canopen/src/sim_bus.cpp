@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bitset>
 #include <cmath>
 #include <deque>
 #include <exception>
@@ -435,6 +436,20 @@ class SimBus::Impl::Endpoint final : public Bus {
 
   std::error_code set_filters(std::span<const Filter> filters) override {
     filters_.assign(filters.begin(), filters.end());
+    // Every frame is checked against every endpoint's filters: for 11-bit
+    // frames the answer is looked up, per CAN-ID and RTR bit.
+    standard_pass_.reset();
+    for (std::uint32_t id = 0; id <= kStandardIdMask; ++id) {
+      for (const bool remote : {false, true}) {
+        Frame f;
+        f.id = id;
+        if (remote)
+          f.set(FrameFlag::Remote);
+        if (filters_.empty() || std::any_of(filters_.begin(), filters_.end(),
+                                            [&](const Filter& flt) { return flt.matches(f); }))
+          standard_pass_.set(id * 2 + (remote ? 1 : 0));
+      }
+    }
     return {};
   }
 
@@ -452,6 +467,8 @@ class SimBus::Impl::Endpoint final : public Bus {
   bool passes(const Frame& f) const {
     if (filters_.empty())
       return true;
+    if (!f.is_extended())
+      return standard_pass_.test((f.id & kStandardIdMask) * 2 + (f.is_remote() ? 1 : 0));
     return std::any_of(filters_.begin(), filters_.end(),
                        [&](const Filter& flt) { return flt.matches(f); });
   }
@@ -472,6 +489,7 @@ class SimBus::Impl::Endpoint final : public Bus {
   std::deque<Pending> tx_;
   std::deque<RxFrame> rx_;
   std::vector<Filter> filters_;
+  std::bitset<2 * (kStandardIdMask + 1)> standard_pass_;  // [id * 2 + rtr]: filters_ pass it
   bool error_frames_ = false;
   std::function<void()> ready_;
   BusCounters counters_;

@@ -226,8 +226,9 @@ void Tpdo::on_sync(const SyncEvent& sync, FrameSink& out) {
 
 void Tpdo::on_frame(const Frame& frame, TimePoint now, FrameSink& out) {
   now_ = std::max(now_, now);
-  if (!operating() || !frame.is_remote() || frame.is_extended() || frame.is_fd() ||
-      frame.id != comm_.can_id()) {
+  // An RTR for this COB-ID first: almost every frame is something else.
+  if (!frame.is_remote() || frame.id != comm_.can_id() || frame.is_extended() || frame.is_fd() ||
+      !operating()) {
     return;
   }
   if (!comm_.rtr_allowed()) {
@@ -255,6 +256,9 @@ void Tpdo::on_time(TimePoint now, FrameSink& out) {
 }
 
 std::optional<TimePoint> Tpdo::next_deadline() const {
+  // Asked after every frame and timer: nothing pending is the cheap, common answer.
+  if (!changed_ && !forced_ && !event_due_)
+    return std::nullopt;
   if (!operating() || !is_event_driven_transmission_type(comm_.transmission_type))
     return std::nullopt;
   std::optional<TimePoint> due;

@@ -163,6 +163,7 @@ void Axis::advance_to(canopen::TimePoint t, std::vector<EdgeEvent>& events) {
   if (!(t > now_)) {
     return;
   }
+  sensors_.reset();
   while (t_ < t_end) {
     const auto& segments = profile_.segments();
     const std::size_t i = profile_.segment_at(t_);
@@ -343,7 +344,10 @@ void Axis::acknowledge_encoder_error() {
   index_reference_.reset();
 }
 
-void Axis::inject_count_jump(std::int64_t counts) { count_jump_ += counts; }
+void Axis::inject_count_jump(std::int64_t counts) {
+  sensors_.reset();
+  count_jump_ += counts;
+}
 
 void Axis::log_truth(double t, TruthSignal signal, bool active, int direction, double x) {
   const TruthEdge edge{time_of(t), signal, active, direction, x - origin_floor_, x / counts_per_output_rad_};
@@ -372,6 +376,9 @@ IndexGeometry Axis::truth_index() const {
 }
 
 SensorView Axis::sensors() const {
+  if (sensors_) {
+    return *sensors_;
+  }
   const double x = actual_at(profile_.at(t_).position);
   SensorView view;
   view.encoder_count = count_of(x);
@@ -383,6 +390,7 @@ SensorView Axis::sensors() const {
   };
   view.negative_limit = logical(negative_limit_, config_.negative_limit);
   view.positive_limit = logical(positive_limit_, config_.positive_limit);
+  sensors_ = view;
   return view;
 }
 
@@ -397,19 +405,23 @@ double Axis::following_error() const {
 }
 
 bool Axis::command_velocity(double velocity, double acceleration, double deceleration) {
+  sensors_.reset();
   return profile_.velocity_move(t_, velocity, acceleration, deceleration);
 }
 
 bool Axis::command_position(double target, double max_speed, double acceleration,
                             double deceleration) {
+  sensors_.reset();
   return profile_.position_move(t_, target + origin_floor_, max_speed, acceleration, deceleration);
 }
 
 bool Axis::command_stop(double deceleration) {
+  sensors_.reset();
   return profile_.velocity_move(t_, 0.0, deceleration, deceleration);
 }
 
 void Axis::align_demand_to_actual() {
+  sensors_.reset();
   profile_.hold(t_, actual_at(profile_.at(t_).position));
   following_error_side_ = 0;
 }

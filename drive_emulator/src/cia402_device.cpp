@@ -88,7 +88,7 @@ Cia402Device::~Cia402Device() = default;
 
 void Cia402Device::on_time(canopen::TimePoint now, canopen::FrameSink& out) {
   int cycles = 0;
-  while (next_cycle_ <= now) {
+  while (!asleep_ && next_cycle_ <= now) {
     control_cycle(next_cycle_);
     next_cycle_ += firmware_.cycle_period();
     if (++cycles >= kMaxCatchUpCycles && next_cycle_ <= now) {
@@ -98,14 +98,51 @@ void Cia402Device::on_time(canopen::TimePoint now, canopen::FrameSink& out) {
     }
   }
   flush_emcy(now, out);
+  // Only right after a cycle: an input since the last one may have changed
+  // what the next cycle does.
+  if (cycles > 0 && config_.event_driven && settled()) asleep_ = true;
 }
 
 std::optional<canopen::TimePoint> Cia402Device::next_deadline() const {
+  if (asleep_) return emcy_queued_at_;
   if (emcy_queued_at_) return std::min(next_cycle_, *emcy_queued_at_);
   return next_cycle_;
 }
 
+void Cia402Device::before_frame(canopen::TimePoint now, canopen::FrameSink& out) {
+  if (asleep_) {
+    fast_forward(now, true);
+    return;
+  }
+  on_time(now, out);
+}
+
+void Cia402Device::wake(canopen::TimePoint now) {
+  if (asleep_) fast_forward(now, false);
+}
+
+void Cia402Device::fast_forward(canopen::TimePoint now, bool through_now) {
+  asleep_ = false;
+  const canopen::TimePoint last_skipped = through_now ? now : now - canopen::Duration(1);
+  if (next_cycle_ > last_skipped) return;
+  const canopen::Duration period = firmware_.cycle_period();
+  const canopen::TimePoint last = next_cycle_ + ((last_skipped - next_cycle_) / period) * period;
+  firmware_.skip_cycles(last);
+  next_cycle_ = last + period;
+}
+
+bool Cia402Device::settled() const {
+  if (!emcy_queue_.empty() || deferred_previous_ || pending_mode_ || awaiting_stop_) return false;
+  if (following_error_since_ || buffered_ || axis_.encoder_error()) return false;
+  if (firmware_.homing().running() || firmware_.has_pending_events()) return false;
+  if (firmware_.velocity_actual() != 0.0 || !axis_.demand().at_rest) return false;
+  // csp taking 0x607A every cycle interpolates on the cycle's own time.
+  return !(state_machine_.operation_enabled() && mode_ == OperationMode::CyclicSynchronousPosition &&
+           config_.csp_trigger == CspTrigger::ControlCycle);
+}
+
 void Cia402Device::on_sync(canopen::TimePoint now) {
+  wake(now);
   flush_deferred(now);
   if (config_.csp_trigger == CspTrigger::Sync) {
     canopen::Duration period = firmware_.cycle_period();
@@ -120,15 +157,18 @@ void Cia402Device::on_sync(canopen::TimePoint now) {
 
 void Cia402Device::raise_fault(std::uint16_t error_code, canopen::ErrorRegister register_bits,
                                canopen::TimePoint now) {
+  wake(now);
   enter_fault(error_code, register_bits, now);
 }
 
 void Cia402Device::invalidate_home() {
+  wake(time_source_());
   firmware_.homing().invalidate_home();
   publish();
 }
 
 void Cia402Device::reset_application(canopen::TimePoint now) {
+  wake(now);
   // Power off first, as the disable voltage command would (transitions 9, 10,
   // 12 coast); in Fault the power stage is off already.
   apply_transition(state_machine_.on_controlword(0), now);

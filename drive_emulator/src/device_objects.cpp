@@ -218,8 +218,12 @@ void Cia402Device::add_objects() {
 void Cia402Device::attach_hooks() {
   auto& d = od_;
 
+  // Every hook that acts on the drive wakes a sleeping device first
+  // (cia402_device.hpp "Event-driven cycles").
   d.add_write_hook(od::k6040_controlword, 0, [this](WriteRequest& req) {
-    apply_controlword(decoded<std::uint16_t>(req), req.via, time_source_());
+    const canopen::TimePoint now = time_source_();
+    wake(now);
+    apply_controlword(decoded<std::uint16_t>(req), req.via, now);
     return SdoAbort::None;
   });
   // A read of the statusword sees what an RPDO written before it asked for.
@@ -228,7 +232,9 @@ void Cia402Device::attach_hooks() {
     return SdoAbort::None;
   });
   d.add_write_hook(od::k6060_modes_of_operation, 0, [this](WriteRequest& req) {
-    return request_mode(decoded<std::int8_t>(req), time_source_());
+    const canopen::TimePoint now = time_source_();
+    wake(now);
+    return request_mode(decoded<std::int8_t>(req), now);
   });
   d.add_write_hook(od::k605a_quick_stop_option_code, 0, [this](WriteRequest& req) {
     state_machine_.set_quick_stop_option(static_cast<QuickStopOption>(decoded<std::int16_t>(req)));
@@ -238,7 +244,9 @@ void Cia402Device::attach_hooks() {
   // The target velocity acts after the store, so that it sees the new value.
   d.subscribe(od::k60ff_target_velocity, 0, [this](const canopen::Entry&) {
     if (mode_ == cia402::OperationMode::ProfileVelocity && !pending_mode_) {
-      apply_profile_velocity(time_source_());
+      const canopen::TimePoint now = time_source_();
+      wake(now);
+      apply_profile_velocity(now);
       publish();
     }
   });
@@ -260,6 +268,7 @@ void Cia402Device::attach_hooks() {
 
   d.add_write_hook(od::k60b8_touch_probe_function, 0, [this](WriteRequest& req) {
     if (!firmware_.touch_probes().set_function(decoded<std::uint16_t>(req))) return SdoAbort::InvalidValue;
+    wake(time_source_());
     publish();
     return SdoAbort::None;
   });

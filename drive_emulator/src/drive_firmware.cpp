@@ -50,6 +50,13 @@ void DriveFirmware::cycle(canopen::TimePoint now) {
   last_cycle_ = now;
 }
 
+void DriveFirmware::skip_cycles(canopen::TimePoint last) {
+  if (last <= last_cycle_) return;
+  sync(last);
+  last_count_ = axis_.sensors().encoder_count;
+  last_cycle_ = last;
+}
+
 void DriveFirmware::apply(const HomingOutput& output) {
   if (output.position_offset) {
     offset_ = *output.position_offset;

@@ -146,6 +146,29 @@ class EmulatedDrive::DeviceService final : public canopen::Service {
   HomingState homing_ = HomingState::Idle;
 };
 
+// Added to the driver before the node: a frame reaches the device before the
+// node acts on it (Cia402Device::before_frame).
+class EmulatedDrive::FrameArrival final : public canopen::Service {
+ public:
+  explicit FrameArrival(EmulatedDrive& drive) : drive_(drive) {}
+
+  void on_frame(const canopen::Frame&, TimePoint now, canopen::FrameSink& out) override {
+    Cia402Device& device = *drive_.device_;
+    const TimePoint physics = drive_.time_.physics_of(now);
+    // With a wake bound the cycles due run at the next wake-up, as before.
+    if (drive_.options_.min_wake_interval > Duration::zero()) {
+      device.wake(physics);
+    } else {
+      device.before_frame(physics, out);
+    }
+  }
+  void on_time(TimePoint, canopen::FrameSink&) override {}
+  std::optional<TimePoint> next_deadline() const override { return std::nullopt; }
+
+ private:
+  EmulatedDrive& drive_;
+};
+
 // ---- EmulatedDrive ---------------------------------------------------------------
 
 EmulatedDrive::EmulatedDrive(DriveSetup setup, canopen::Executor& executor, std::unique_ptr<canopen::Bus> bus,
@@ -161,6 +184,7 @@ EmulatedDrive::EmulatedDrive(DriveSetup setup, canopen::Executor& executor, std:
   const std::uint8_t node = setup_.settings.node;
   setup_.device.node_id = node;
   setup_.device.truth_objects = setup_.device.truth_objects && options_.truth_objects;
+  setup_.device.event_driven = options_.event_driven;
 
   store_ = std::make_unique<canopen::ParameterStore>(od_, parameter_file(options_, node), logger_);
   canopen::od::CommunicationConfig communication = communication_config(setup_.device);
@@ -174,11 +198,25 @@ EmulatedDrive::EmulatedDrive(DriveSetup setup, canopen::Executor& executor, std:
   store_->take_defaults();  // the device's factory settings: what 0x1011 "load" gives back
   store_->report_through(*node_);
 
+  // The controller's acceptance filters: the endpoint (the kernel for
+  // SocketCAN) drops what the node would ignore, so the other nodes' PDOs
+  // neither wake this drive nor cost it a receive.
+  const auto apply_filters = [this] {
+    if (const std::error_code ec = bus_->set_filters(node_->acceptance_filters())) {
+      logger_->warn("{}: acceptance filters not set ({}); the drive takes every frame", bus_->interface_name(),
+                    ec.message());
+      (void)bus_->set_filters({});
+    }
+  };
+  apply_filters();
+  node_->on_acceptance_change(apply_filters);
   node_->on_reset([this](canopen::ResetKind kind) { complete_reset(kind); });
   node_->on_sync([this](const canopen::SyncEvent& sync) { device_->on_sync(time_.physics_of(sync.time)); });
 
   device_service_ = std::make_unique<DeviceService>(*this);
+  frame_arrival_ = std::make_unique<FrameArrival>(*this);
   driver_ = std::make_unique<canopen::ServiceDriver>(executor_, *bus_, logger_);
+  driver_->add(*frame_arrival_);
   driver_->add(*node_);
   driver_->add(*device_service_);
   log_start_up();

@@ -3,6 +3,7 @@
 // wiring), then on a sim: bus against a small master (SDO client, NMT master).
 
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <chrono>
 #include <optional>
 #include <vector>
@@ -555,4 +556,46 @@ TEST_CASE("LocalNode: 0x1007 reaches every RPDO, from the OD and from an SDO wri
   REQUIRE(sdo_write(od, 0x1007, 0, std::uint32_t{250}) == SdoAbort::None);
   for (std::size_t n = 1; n <= node.rpdo_count(); ++n)
     CHECK(node.rpdo(n).sync_window_length() == 250);
+}
+
+TEST_CASE("LocalNode: acceptance filters name every COB-ID the node acts on and follow a change",
+          "[node][filter]") {
+  Bench b;
+  b.node->start(at(1ms), b.out);
+  int changes = 0;
+  b.node->on_acceptance_change([&] { ++changes; });
+  const auto accepts = [&](std::uint32_t id, bool remote = false) {
+    Frame f;
+    f.id = id;
+    if (remote)
+      f.set(FrameFlag::Remote);
+    const auto& filters = b.node->acceptance_filters();
+    return std::any_of(filters.begin(), filters.end(), [&](const Filter& flt) { return flt.matches(f); });
+  };
+  // NMT, SYNC, TIME, SDO request, node guarding, the four RPDOs and the TPDOs' RTR.
+  for (const std::uint32_t id : {0x000U, 0x080U, 0x100U, 0x605U, 0x705U, 0x205U, 0x305U, 0x405U, 0x505U})
+    CHECK(accepts(id));
+  for (const std::uint32_t id : {0x185U, 0x285U, 0x385U, 0x485U})
+    CHECK(accepts(id, true));
+  // Other nodes' traffic and this node's own answers are not for it.
+  for (const std::uint32_t id : {0x085U, 0x186U, 0x206U, 0x585U, 0x606U, 0x706U, 0x7E4U})
+    CHECK_FALSE(accepts(id));
+  Frame extended;
+  extended.id = 0x1234'5678;
+  extended.set(FrameFlag::Extended);
+  CHECK(std::any_of(b.node->acceptance_filters().begin(), b.node->acceptance_filters().end(),
+                    [&](const Filter& f) { return f.matches(extended); }));
+
+  // RPDO1 moved to 0x2A5 by SDO (invalid first, as the mapping procedure asks).
+  REQUIRE(sdo_write(b.od, 0x1400, 1, std::uint32_t{0x8000'02A5}) == SdoAbort::None);
+  REQUIRE(sdo_write(b.od, 0x1400, 1, std::uint32_t{0x0000'02A5}) == SdoAbort::None);
+  CHECK(accepts(0x2A5));
+  CHECK_FALSE(accepts(0x205));
+  CHECK(changes >= 1);
+
+  // A heartbeat consumer entry for node 9 (0x1016:1 = node 9, 500 ms), if the node has one.
+  if (b.od.find(od::k1016_consumer_heartbeat_time, 1) != nullptr) {
+    REQUIRE(sdo_write(b.od, od::k1016_consumer_heartbeat_time, 1, std::uint32_t{0x0009'01F4}) == SdoAbort::None);
+    CHECK(accepts(0x709));
+  }
 }

@@ -539,3 +539,47 @@ TEST_CASE("Through the SDO server: bring-up by expedited SDO, statusword uploads
   CHECK(request({0x2F, 0x98, 0x60, 0x00, 15, 0, 0, 0}) ==
         canopen::Frame::make(0x580 + kNode, {0x80, 0x98, 0x60, 0x00, 0x30, 0x00, 0x09, 0x06}));
 }
+
+TEST_CASE("Event-driven cycles: a drive standing still sleeps, an input wakes it on the cycle grid",
+          "[402][device][event-driven]") {
+  DeviceRig rig(free_axis());
+  const canopen::Duration period = rig.device.firmware().cycle_period();
+  select_mode(rig, 3);
+  rig.enable();
+  // Two cycles at rest (the second finds the count unchanged: 0x606C = 0), then nothing to do.
+  rig.run_for(2 * period);
+  REQUIRE(rig.device.asleep());
+  CHECK_FALSE(rig.device.next_deadline().has_value());
+  const canopen::TimePoint grid = rig.axis.now();  // the last cycle run
+
+  // 10.3 cycles later a target velocity: the drive wakes, and its next cycle
+  // is on the grid, as if every cycle had run.
+  rig.now = grid + 10 * period + period * 3 / 10;
+  rig.set(od::k60ff_target_velocity, 0, std::int32_t{20000});
+  CHECK_FALSE(rig.device.asleep());
+  REQUIRE(rig.device.next_deadline());
+  CHECK(*rig.device.next_deadline() == grid + 11 * period);
+  rig.run_for(period);
+  CHECK(rig.axis.now() == grid + 11 * period);
+  CHECK(rig.axis.demand().velocity > 0.0);
+
+  // Moving, it never sleeps; stopped and settled, it sleeps again.
+  rig.run_for(50ms);
+  CHECK_FALSE(rig.device.asleep());
+  CHECK(rig.get<std::int32_t>(od::k606c_velocity_actual_value) > 0);
+  rig.set(od::k60ff_target_velocity, 0, std::int32_t{0});
+  REQUIRE(rig.run_until([&] { return rig.device.asleep(); }, 2s));
+  CHECK(rig.axis.demand().at_rest);
+  CHECK(rig.get<std::int32_t>(od::k606c_velocity_actual_value) == 0);
+}
+
+TEST_CASE("Event-driven cycles off: every cycle runs, also standing still", "[402][device][event-driven]") {
+  DeviceConfig config = device_test_config();
+  config.event_driven = false;
+  DeviceRig rig(free_axis(), config);
+  rig.enable();
+  rig.run_for(100 * rig.device.firmware().cycle_period());
+  CHECK_FALSE(rig.device.asleep());
+  REQUIRE(rig.device.next_deadline());
+  CHECK(*rig.device.next_deadline() == rig.now + rig.device.firmware().cycle_period());
+}

@@ -411,7 +411,11 @@ TEST_CASE("emulated robot: physics runs time_scale times faster than the executo
   auto& drive = b.robot->drive(1);
   const TimePoint origin = drive.time_scale().origin();
   b.executor.run_for(2s);
-  // The control cycle ran up to (within one cycle of) 2 s x scale of physics time.
+  // Standing still, the drive sleeps (event-driven cycles); a frame for it
+  // wakes it onto its cycle grid: the cycles up to (within one cycle of)
+  // 2 s x scale of physics time count as run.
+  CHECK(drive.device().asleep());
+  (void)b.read<std::uint32_t>(1, 0x1000, 0);
   const double physics_s = std::chrono::duration<double>(drive.axis().now() - origin).count();
   CHECK(physics_s == Approx(2.0 * scale).margin(0.0015));
 

@@ -13,6 +13,7 @@ ds402_test(NAME test_master LABEL master
     test_getabspos.cpp
     test_motion.cpp
     test_trajectory.cpp
+    test_event_driven.cpp
   LIBRARIES ds402::master ds402::drive_emulator ${CMAKE_DL_LIBS})
 add_dependencies(test_master getabspos)
 target_include_directories(test_master PRIVATE ${PROJECT_SOURCE_DIR}/master/tools)

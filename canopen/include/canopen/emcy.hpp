@@ -21,6 +21,7 @@
 #include <spdlog/logger.h>
 
 #include <array>
+#include <bitset>
 #include <cstdint>
 #include <deque>
 #include <functional>
@@ -261,6 +262,10 @@ class EmcyConsumer final : public Service {
 
  private:
   std::array<CobIdEntry, 128> cob_ids_{};  ///< [node], 0 unused
+  /// The 11-bit CAN-IDs some valid entry of cob_ids_ consumes: every frame on
+  /// the bus comes here, almost all of them no EMCY.
+  std::bitset<kStandardIdMask + 1> standard_ids_;
+  void index_cob_ids();
   bool active_ = false;
   std::uint32_t malformed_ = 0;
   EmcyHandler on_emcy_;

@@ -60,6 +60,16 @@
 // At a SYNC: synchronous RPDOs write their data, then on_sync() runs, then
 // synchronous TPDOs are sampled and sent.
 //
+// Acceptance filters (a CAN controller's, CiA 301 leaves them to the device):
+// acceptance_filters() lists the frames the node can act on, for
+// Bus::set_filters, so that the transport (the kernel for SocketCAN, the sim:
+// bus) does not hand it the rest: NMT 0x000, the node guarding RTR 0x700 + n,
+// the SDO request COB-ID (0x1200:1, default 0x600 + n), SYNC (0x1005), TIME
+// (0x1012), the heartbeats of the nodes in 0x1016, every RPDO's COB-ID and
+// every TPDO's (its RTR), each whether valid or not, and every 29-bit frame.
+// The list follows those entries (and what the engines hold, should one have
+// refused a value): after a change, the handler of on_acceptance_change() runs.
+//
 // Time: current_time() is the time of the frame or timer being processed (the
 // last one, between calls), for OD hooks, which get no time. Frames the
 // application makes between calls (emcy() through sink(), request_tpdo())
@@ -74,6 +84,7 @@
 #include <optional>
 #include <vector>
 
+#include "canopen/bus.hpp"
 #include "canopen/emcy.hpp"
 #include "canopen/heartbeat_consumer.hpp"
 #include "canopen/heartbeat_producer.hpp"
@@ -151,6 +162,11 @@ class LocalNode final : public Service {
   }
   /// Every TIME received while this node consumes TIME (0x1012 bit 31).
   void on_time_stamp(TimeStamp::Handler handler) { time_stamp_.on_time_stamp(std::move(handler)); }
+  /// After acceptance_filters() changed (a COB-ID in the list was written).
+  void on_acceptance_change(std::function<void()> handler) { on_acceptance_change_ = std::move(handler); }
+  /// The frames this node can act on (see the top of this file): one filter
+  /// per 11-bit CAN-ID, and one for every 29-bit frame.
+  const std::vector<Filter>& acceptance_filters() const noexcept { return acceptance_; }
 
   // --- the application's side -----------------------------------------------
   NmtState nmt_state() const noexcept { return nmt_.state(); }
@@ -213,6 +229,7 @@ class LocalNode final : public Service {
   bool error_control_failing() const;
   void restore(bool communication_area);
   void mirror_emcy();
+  void update_acceptance();
 
   // What mirror_emcy() last wrote into 0x1001 / 0x1003: while the EMCY producer
   // still shows it and no one changed those entries since (a subscription
@@ -255,6 +272,8 @@ class LocalNode final : public Service {
   SyncHandler on_sync_;
   HeartbeatConsumer::EventHandler on_heartbeat_;
   LifeGuarding::EventHandler on_life_guarding_;
+  std::function<void()> on_acceptance_change_;
+  std::vector<Filter> acceptance_;
 };
 
 }  // namespace canopen

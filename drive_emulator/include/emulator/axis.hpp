@@ -233,6 +233,9 @@ class Axis {
 
   std::vector<TruthEdge> truth_edges_;
   std::deque<TruthEdge> recent_truth_edges_;  // the last kRecentTruthEdges, always
+  // sensors() is read several times per control cycle between two changes of
+  // the axis; every call that changes the motion or the signals drops it.
+  mutable std::optional<SensorView> sensors_;
 };
 
 }  // namespace emulator

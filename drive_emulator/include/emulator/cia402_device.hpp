@@ -30,6 +30,24 @@
 // mode and a set-point sees the 0x607A that came with it), or at a read of
 // 0x6041, whichever comes first.
 //
+// Event-driven cycles (DeviceConfig::event_driven). A control cycle that
+// finds the drive standing still and settled changes nothing: demand at rest
+// and velocity actual 0 (the count did not move over the last cycle), no
+// homing running, no stop ramp awaited, no mode change waiting, no RPDO
+// command deferred, no following-error time-out running, no pp set-point
+// buffered, no csp demand taken per cycle (CspTrigger::ControlCycle), no
+// encoder fault, no EMCY waiting. After such a cycle the device sleeps:
+// next_deadline() asks for no cycle. Any input wakes it first: before_frame()
+// (its driver calls it before the node handles a frame for the node), the
+// object dictionary hooks, on_sync, raise_fault, invalidate_home,
+// reset_application, wake(). Waking puts the device back on its cycle grid
+// as if every cycle had run: the skipped cycles count as run (the firmware's
+// velocity window starts at the last of them), and the next cycle is the next
+// grid point. Ties, the same in both modes: a cycle due at the very time of a
+// frame runs before the frame (before_frame); one due at the time of another
+// input (a SYNC the node produces, an application call) runs after it, as the
+// node's timers come before the device in the driver's round.
+//
 // Statusword 0x6041 (IEC 61800-7-201 §6.2.2): bits 0-6 from the state machine
 // (bit 4 voltage enabled, bit 5 quick stop = 1 unless Quick stop active),
 // bit 7 warning (the last homing's index pulse lay too close to the switch
@@ -149,8 +167,21 @@ class Cia402Device final : public canopen::Service {
   /// Runs every control cycle due up to `now` (at its own time), publishes,
   /// and sends pending EMCYs through `emcy` to `out`.
   void on_time(canopen::TimePoint now, canopen::FrameSink& out) override;
-  /// The next control cycle, or earlier if an EMCY is waiting to be sent.
+  /// The next control cycle (none while asleep), or earlier if an EMCY is
+  /// waiting to be sent.
   std::optional<canopen::TimePoint> next_deadline() const override;
+
+  /// A frame for this node arrives at `now`: call before the node handles it.
+  /// A sleeping device wakes; an awake one first runs the control cycles due
+  /// at or before `now` (and sends their EMCYs to `out`), so that a cycle and
+  /// a frame at the same instant always meet in that order.
+  void before_frame(canopen::TimePoint now, canopen::FrameSink& out);
+  /// An input at `now` that did not come in a frame (an application call; a
+  /// test changing the axis directly): a sleeping device wakes; a cycle due
+  /// at `now` runs after the input.
+  void wake(canopen::TimePoint now);
+  /// Whether the device skips its cycles now (event-driven, standing still).
+  bool asleep() const { return asleep_; }
 
   /// A SYNC at `now` (after its RPDOs were written): csp takes 0x607A.
   void on_sync(canopen::TimePoint now);
@@ -196,6 +227,11 @@ class Cia402Device final : public canopen::Service {
 
   // cia402_device.cpp
   void control_cycle(canopen::TimePoint t);
+  /// Whether the next cycle would change nothing (see "Event-driven cycles").
+  bool settled() const;
+  /// Back on the cycle grid after sleeping: the cycles before `now` (and the
+  /// one at `now` if `through_now`) count as run.
+  void fast_forward(canopen::TimePoint now, bool through_now);
   void apply_controlword(std::uint16_t controlword, canopen::Via via, canopen::TimePoint now);
   void flush_deferred(canopen::TimePoint now);
   void apply_transition(const Transition& transition, canopen::TimePoint now);
@@ -283,6 +319,7 @@ class Cia402Device final : public canopen::Service {
   bool software_limit_active_ = false;
 
   canopen::TimePoint next_cycle_{};
+  bool asleep_ = false;  // event-driven: no cycle until an input
   std::optional<canopen::TimePoint> last_sync_;
 };
 

@@ -161,6 +161,17 @@ struct DeviceConfig {
   /// the object is absent (an SDO read aborts 0x06020000, the EDS has no such
   /// object), as on a real drive (`ds402-drive-emulator --no-truth`).
   bool truth_objects = true;
+
+  // ---- simulation cost ------------------------------------------------------------
+  /// Skip the control cycles that cannot change anything: once a cycle finds
+  /// the drive standing still and settled with nothing pending (no motion, no
+  /// homing, no timer, no deferred command, no EMCY waiting), the device stops
+  /// asking for cycles until an input comes (a frame for the node, an object
+  /// dictionary hook, a SYNC, an application call), and then resumes on the
+  /// same cycle grid as if every cycle had run (Cia402Device "Event-driven
+  /// cycles"). Every observable effect keeps its exact time; false runs every
+  /// cycle (the reference the equivalence test compares against).
+  bool event_driven = true;
 };
 
 /// The CiA 301 objects of this device (used when the OD has none yet):

@@ -48,6 +48,12 @@ class DriveFirmware {
   canopen::Duration cycle_period() const { return config_.cycle_period; }
   /// Edges processed by the last call that advanced the axis.
   std::span<const EdgeEvent> last_events() const { return events_; }
+  /// Edges the axis produced since the last cycle, not yet seen by homing.
+  bool has_pending_events() const { return !pending_events_.empty(); }
+  /// The cycles up to `last` were skipped because they had nothing to do
+  /// (the axis at rest, the homing engine idle): the firmware stands as if
+  /// they had run, its velocity window (0x606C) ending at `last`.
+  void skip_cycles(canopen::TimePoint last);
 
   // ---- feedback (0x6064, 0x606C, 0x60FD) -------------------------------
   /// Position actual value: encoder count + offset (the device wraps it to I32).

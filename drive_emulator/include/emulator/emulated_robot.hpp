@@ -13,6 +13,10 @@
 //   Cia402Device    the 402 objects and behaviour, on the node's EMCY producer
 //   ServiceDriver   the node and the device on the executor and the bus
 // and the power-on (power_on()) resets the node and sends its boot-up.
+// The driver hands a frame first to the device (Cia402Device::before_frame:
+// a sleeping device wakes, a cycle due at that instant runs first), then to
+// the node; the bus endpoint takes only the frames the node can act on
+// (LocalNode::acceptance_filters, kept current as its COB-IDs change).
 //
 // Stored parameters (CiA 301 0x1010 / 0x1011) are the drive's
 // canopen::ParameterStore, one notion: what an NMT reset brings back is the
@@ -102,6 +106,10 @@ struct EmulatedDriveOptions {
   /// Wake the device at most this often (executor time): several control
   /// cycles run per wake-up. 0: every cycle (exact timing of PDOs / EMCYs).
   canopen::Duration min_wake_interval{0};
+  /// Skip the control cycles of a drive that stands still with nothing to do
+  /// (DeviceConfig::event_driven; overrides the setup's). false: every cycle
+  /// runs, the reference for the equivalence test.
+  bool event_driven = true;
   /// Keep the log of true switch and index edges (Axis::truth_edges).
   bool record_truth_edges = false;
   /// Serve 0x4000 "Simulation only: axis truth" (DeviceConfig::truth_objects;
@@ -153,6 +161,7 @@ class EmulatedDrive {
 
  private:
   class DeviceService;
+  class FrameArrival;
   void complete_reset(canopen::ResetKind kind);
   void log_start_up() const;
 
@@ -168,6 +177,7 @@ class EmulatedDrive {
   std::unique_ptr<canopen::LocalNode> node_;
   std::unique_ptr<Cia402Device> device_;
   std::unique_ptr<DeviceService> device_service_;
+  std::unique_ptr<FrameArrival> frame_arrival_;
   std::unique_ptr<canopen::ServiceDriver> driver_;
   bool powered_ = false;
 };
