@@ -15,6 +15,11 @@
 # "<figure>_target_max" for a figure that must stay at or below a bound (a
 # latency, a memory size, a ratio). Any other counters are listed as they are.
 
+# Not a Google Benchmark (it needs SocketCAN): the trivial SDO responder, the
+# SDO client and the CPU meter of test/bench/vcan-sdo-ratio.sh (run in the vcan VM).
+add_executable(vcan_sdo_bench vcan_sdo_bench.cpp)
+ds402_warnings(vcan_sdo_bench)
+
 find_package(benchmark 1.6 CONFIG)
 if(NOT benchmark_FOUND)
   message(WARNING "Google Benchmark not found: the benchmarks are not built "

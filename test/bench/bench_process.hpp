@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <optional>
@@ -58,6 +59,28 @@ inline std::optional<double> proc_status_kib(pid_t pid, const std::string& field
     }
   }
   return std::nullopt;
+}
+
+/// CPU time a process has used, every thread (utime + stime of
+/// /proc/PID/stat, fields 14 and 15), s; resolution one clock tick
+/// (1 / sysconf(_SC_CLK_TCK), 10 ms on Debian). Empty if unreadable.
+inline std::optional<double> proc_cpu_seconds(pid_t pid) {
+  const std::string text = read_text("/proc/" + std::to_string(pid) + "/stat");
+  // Field 2 (the command) is in parentheses and may hold spaces: count from the last ')'.
+  const auto close = text.rfind(')');
+  if (close == std::string::npos) return std::nullopt;
+  std::istringstream fields(text.substr(close + 1));
+  std::string field;
+  long long ticks = 0;
+  int found = 0;
+  for (int i = 3; i <= 15 && fields >> field; ++i) {
+    if (i == 14 || i == 15) {
+      ticks += std::atoll(field.c_str());
+      ++found;
+    }
+  }
+  if (found != 2) return std::nullopt;
+  return static_cast<double>(ticks) / static_cast<double>(::sysconf(_SC_CLK_TCK));
 }
 
 /// A program run as a child process with stdout and stderr to files; on

@@ -11,6 +11,13 @@
 // the peak is within it). The hub is in the emulator's process, so its
 // per-client queues (one connection per drive) are counted too.
 //
+// bm_emulator_idle_cpu: ds402-drive-emulator --nodes 1-5 standing in
+// Pre-operational with no client on its own ipc: hub: the CPU the process
+// (drives, hub, every thread) uses over 10 s of wall time after it is up,
+// from utime + stime of /proc/PID/stat (one clock tick, 10 ms, is 0.1 % of
+// 10 s); cpu_percent of one core, target <= 0.2 % (the issue on
+// event-driven drives; 1.6 % when every drive ran each 1 ms cycle).
+//
 // bm_getabspos_latency: libgetabspos.so (linked, as a CNC controller that does
 // not dlopen it would) against five emulated drives that ds402-master
 // home-all has homed. first_call_ms: the first call, which attaches to the bus
@@ -29,8 +36,10 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "bench_can.hpp"
@@ -47,6 +56,8 @@ constexpr double kMemoryTargetAllMiB = 64.0;  // 127 nodes
 constexpr double kGetAbsPosMedianTargetUs = 10.0;
 constexpr double kFirstCallBoundMs = 350.0;  // getabspos.h
 constexpr int kLatencyCalls = 200'000;
+constexpr double kIdleCpuTargetPercent = 0.2;  // five idle drives, natively
+constexpr auto kIdleWindow = 10s;
 
 std::vector<std::string> emulator_command(const std::string& bus, int nodes, double time_scale) {
   return {DS402_EMULATOR_PATH, "--bus", bus, "--config", DS402_ROBOT_TOML, "--nodes", "1-" + std::to_string(nodes),
@@ -127,6 +138,30 @@ void bm_emulator_memory(benchmark::State& state) {
   state.counters["hwm_KiB_per_node"] = hwm * kMiB / nodes;
 }
 
+void bm_emulator_idle_cpu(benchmark::State& state) {
+  double percent = 0.0;
+  double window_s = 0.0;
+  for (auto _ : state) {
+    const bench::TempDir dir;
+    ::setenv("DS402_IPC_DIR", dir.path().c_str(), 1);
+    const auto emulator = start_emulator(dir, "idle", 5, 1.0);
+    std::this_thread::sleep_for(1s);  // boot-ups sent: nothing left to do
+    const auto begin = std::chrono::steady_clock::now();
+    const std::optional<double> before = bench::proc_cpu_seconds(emulator->pid());
+    std::this_thread::sleep_for(kIdleWindow);
+    const std::optional<double> after = bench::proc_cpu_seconds(emulator->pid());
+    window_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+    if (!before || !after || !emulator->running()) {
+      state.SkipWithError(("the emulator's /proc/PID/stat could not be read, or it ended:\n" + emulator->err()).c_str());
+      break;
+    }
+    percent = 100.0 * (*after - *before) / window_s;
+  }
+  state.counters["cpu_percent"] = percent;
+  state.counters["cpu_percent_target_max"] = kIdleCpuTargetPercent;
+  state.counters["window_s"] = window_s;
+}
+
 void bm_getabspos_latency(benchmark::State& state) {
   const bench::TempDir dir;
   ::setenv("DS402_IPC_DIR", dir.path().c_str(), 1);
@@ -177,4 +212,5 @@ void bm_getabspos_latency(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(bm_emulator_memory)->ArgName("nodes")->Arg(5)->Arg(127)->Iterations(1)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(bm_emulator_idle_cpu)->Iterations(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(bm_getabspos_latency)->Iterations(kLatencyCalls)->UseRealTime();

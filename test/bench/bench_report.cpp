@@ -9,7 +9,9 @@
 //                        it (and, where a success rate is reported, every solve
 //                        succeeded);
 //   "<figure>_target_max" a bound on the counter <figure> (a latency, a memory
-//                        size, a ratio): met when <figure> is at most the bound.
+//                        size, a ratio): met when <figure> is at most the bound;
+//   "<figure>_target_min" the same from below (a ratio against a reference
+//                        measured in the same run): met when <figure> reaches it.
 // Other counters follow as name=value. Above the table: the machine (CPU
 // model, number of CPUs, load average now) and the --note (the runner passes
 // the load average before the run). The table goes to stdout and, with
@@ -93,14 +95,19 @@ constexpr std::array<std::string_view, 21> kStandardFields = {"name",
                                                               "target_rate"};
 
 constexpr std::string_view kTargetMaxSuffix = "_target_max";
+constexpr std::string_view kTargetMinSuffix = "_target_min";
 
 bool is_target_max(const std::string& key) {
   return key.size() > kTargetMaxSuffix.size() && key.ends_with(kTargetMaxSuffix);
 }
 
+bool is_target_min(const std::string& key) {
+  return key.size() > kTargetMinSuffix.size() && key.ends_with(kTargetMinSuffix);
+}
+
 bool standard_field(const std::string& key) {
   return std::find(kStandardFields.begin(), kStandardFields.end(), key) != kStandardFields.end() ||
-         is_target_max(key);
+         is_target_max(key) || is_target_min(key);
 }
 
 std::string first_line_of(const std::string& path) {
@@ -144,13 +151,16 @@ Targets targets_of(const Json& run, double rate) {
     all_met = all_met && rate >= want && all_succeeded;
   }
   for (const auto& [key, value] : run.items()) {
-    if (!is_target_max(key) || !value.is_number()) {
+    const bool max = is_target_max(key);
+    if ((!max && !is_target_min(key)) || !value.is_number()) {
       continue;
     }
-    const std::string figure = key.substr(0, key.size() - kTargetMaxSuffix.size());
+    const std::string figure = key.substr(0, key.size() - (max ? kTargetMaxSuffix : kTargetMinSuffix).size());
     const double bound = value.get<double>();
-    parts.push_back(fmt::format("{} <= {:.4g}", figure, bound));
-    all_met = all_met && run.contains(figure) && run[figure].get<double>() <= bound;
+    parts.push_back(fmt::format("{} {} {:.4g}", figure, max ? "<=" : ">=", bound));
+    const bool met = run.contains(figure) && (max ? run[figure].get<double>() <= bound
+                                                  : run[figure].get<double>() >= bound);
+    all_met = all_met && met;
   }
   Targets t;
   if (!parts.empty()) {

@@ -1,7 +1,13 @@
 // Simulated seconds per wall second: the paper's five axes (examples/robot.toml)
 // homed together (home-all, the paper's F8) by the master, over the sim: bus
-// at 1 Mbit/s on virtual time: five EmulatedDrives (1 ms control cycles, every
-// cycle run: min_wake_interval 0) and the Master on one SimExecutor.
+// at 1 Mbit/s on virtual time: five EmulatedDrives (1 ms control cycles) and
+// the Master on one SimExecutor. min_wake_ms:0/event_driven:1 is full fidelity
+// (every frame, edge, latch and state change at its exact time: the drives
+// skip only the cycles that cannot change anything, the equivalence test in
+// test/master/test_event_driven.cpp); event_driven:0 runs every cycle (the
+// reference, in the same run); min_wake_ms:10 wakes the drives at most every
+// 10 ms, which batches cycles and so their TPDOs (fewer frames: not the same
+// bus any more).
 //
 // Each iteration builds a fresh robot, powers it on and brings it up (not
 // timed), then times home-all from its start to its report. items/s is
@@ -49,18 +55,19 @@ using namespace std::chrono_literals;
 constexpr double kTarget = 1000.0;  // simulated seconds per wall second
 const std::vector<std::uint8_t> kNodes = {1, 2, 3, 4, 5};
 
-emulator::EmulatedDriveOptions drive_options(canopen::Duration min_wake_interval) {
+emulator::EmulatedDriveOptions drive_options(canopen::Duration min_wake_interval, bool event_driven) {
   emulator::EmulatedDriveOptions options;
   options.seed = bench::kSeed;
   options.min_wake_interval = min_wake_interval;
+  options.event_driven = event_driven;
   return options;
 }
 
 /// A powered, brought-up robot with its master on one sim: bus.
 struct World {
-  World(const emulator::RobotSetup& setup, canopen::Duration min_wake_interval)
+  World(const emulator::RobotSetup& setup, canopen::Duration min_wake_interval, bool event_driven = true)
       : robot(setup, kNodes, executor, [this](std::uint8_t) { return bus.attach(); }, nullptr,
-              drive_options(min_wake_interval)),
+              drive_options(min_wake_interval, event_driven)),
         master_bus(bus.attach("sim0")),
         master(executor, *master_bus, setup.settings, master::MasterOptions{}, bench::silent_logger()) {
     robot.power_on();
@@ -83,6 +90,7 @@ void bm_home_all_five_axes_sim(benchmark::State& state) {
   const emulator::RobotSetup setup = emulator::load_robot_setup(DS402_ROBOT_TOML);
   const auto groups = master::home_groups(setup.settings, std::nullopt);
   const canopen::Duration min_wake_interval = std::chrono::milliseconds(state.range(0));
+  const bool event_driven = state.range(1) != 0;
   double simulated_s = 0.0;
   std::uint64_t axes = 0;
   std::uint64_t homed = 0;
@@ -93,7 +101,7 @@ void bm_home_all_five_axes_sim(benchmark::State& state) {
   bench::CpuMeter meter;
   for (auto _ : state) {
     state.PauseTiming();
-    auto world = std::make_unique<World>(setup, min_wake_interval);
+    auto world = std::make_unique<World>(setup, min_wake_interval, event_driven);
     state.ResumeTiming();
     meter.start();
     const canopen::TimePoint start = world->executor.now();
@@ -185,7 +193,14 @@ void bm_home_all_vs_slowest_axis_sim(benchmark::State& state) {
 
 }  // namespace
 
-// min_wake_ms 0: every control cycle is an event (exact PDO timing, the
-// tests' setting); 10: the drives wake every 10 ms and run the cycles due.
-BENCHMARK(bm_home_all_five_axes_sim)->ArgName("min_wake_ms")->Arg(0)->Arg(10)->UseRealTime()->Unit(benchmark::kMillisecond);
+// min_wake_ms 0: every cycle that can change anything is an event (exact
+// timing, the tests' setting); event_driven 0: every cycle is; min_wake_ms 10:
+// the drives wake every 10 ms and run the cycles due.
+BENCHMARK(bm_home_all_five_axes_sim)
+    ->ArgNames({"min_wake_ms", "event_driven"})
+    ->Args({0, 1})
+    ->Args({0, 0})
+    ->Args({10, 1})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(bm_home_all_vs_slowest_axis_sim)->Iterations(1)->UseRealTime()->Unit(benchmark::kMillisecond);

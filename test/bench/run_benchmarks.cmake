@@ -43,6 +43,12 @@ foreach(program IN LISTS programs)
   endif()
 endforeach()
 
+# Rows measured elsewhere: the vcan VM's SDO ratio and idle CPU
+# (test/bench/vcan-sdo-ratio.sh writes them here when it has run).
+if(EXISTS "${OUTPUT_DIR}/vcan_sdo_ratio.json")
+  list(APPEND results "${OUTPUT_DIR}/vcan_sdo_ratio.json")
+endif()
+
 if(results)
   execute_process(COMMAND "${REPORT}" "--summary" "${OUTPUT_DIR}/summary.txt" "--markdown" "${OUTPUT_DIR}/summary.md"
       "--note" "${note}" ${results}
