@@ -115,6 +115,9 @@ void Cia402Device::before_frame(canopen::TimePoint now, canopen::FrameSink& out)
     return;
   }
   on_time(now, out);
+  // The frame may write an object the next cycle reads (0x6065, 0x607D, ...)
+  // without a hook: that cycle must run, whatever the one just run found.
+  asleep_ = false;
 }
 
 void Cia402Device::wake(canopen::TimePoint now) {

@@ -152,8 +152,12 @@ class EmulatedDrive::FrameArrival final : public canopen::Service {
  public:
   explicit FrameArrival(EmulatedDrive& drive) : drive_(drive) {}
 
-  void on_frame(const canopen::Frame&, TimePoint now, canopen::FrameSink& out) override {
+  void on_frame(const canopen::Frame& frame, TimePoint now, canopen::FrameSink& out) override {
     Cia402Device& device = *drive_.device_;
+    // A sleeping drive stays asleep for an SDO upload: it writes nothing a
+    // cycle reads, and what it reads is current (a cycle at rest would
+    // publish the same values; read hooks compute theirs).
+    if (device.asleep() && sdo_upload(frame)) return;
     const TimePoint physics = drive_.time_.physics_of(now);
     // With a wake bound the cycles due run at the next wake-up, as before.
     if (drive_.options_.min_wake_interval > Duration::zero()) {
@@ -166,6 +170,18 @@ class EmulatedDrive::FrameArrival final : public canopen::Service {
   std::optional<TimePoint> next_deadline() const override { return std::nullopt; }
 
  private:
+  // A request to this node's SDO server (CiA 301 §7.2.4.3) whose client
+  // command specifier is 2 (initiate upload), 3 (upload segment), 4 (abort)
+  // or 5 (block upload): the server only reads.
+  bool sdo_upload(const canopen::Frame& frame) const {
+    const std::uint32_t cob = drive_.node_->sdo_server().request_cob_id();
+    if (frame.is_extended() || frame.is_remote() || frame.len == 0 || frame.id != (cob & canopen::kStandardIdMask)) {
+      return false;
+    }
+    const unsigned ccs = frame.data[0] >> 5U;
+    return ccs == 2 || ccs == 3 || ccs == 4 || ccs == 5;
+  }
+
   EmulatedDrive& drive_;
 };
 

@@ -411,11 +411,13 @@ TEST_CASE("emulated robot: physics runs time_scale times faster than the executo
   auto& drive = b.robot->drive(1);
   const TimePoint origin = drive.time_scale().origin();
   b.executor.run_for(2s);
-  // Standing still, the drive sleeps (event-driven cycles); a frame for it
-  // wakes it onto its cycle grid: the cycles up to (within one cycle of)
-  // 2 s x scale of physics time count as run.
+  // Standing still, the drive sleeps (event-driven cycles); an SDO upload
+  // leaves it asleep, a download wakes it onto its cycle grid: the cycles up
+  // to (within one cycle of) 2 s x scale of physics time count as run.
   CHECK(drive.device().asleep());
   (void)b.read<std::uint32_t>(1, 0x1000, 0);
+  CHECK(drive.device().asleep());
+  b.write<std::int32_t>(1, 0x607C, 0, 0);  // home offset, as it is
   const double physics_s = std::chrono::duration<double>(drive.axis().now() - origin).count();
   CHECK(physics_s == Approx(2.0 * scale).margin(0.0015));
 
