@@ -12,9 +12,9 @@
 #      node 1 as fast as it can (one request, wait for the response), and the
 #      server's CPU is measured over the same seconds.
 # It prints each measurement, then the summary: round trips per second of each
-# server (the mean over the rounds), ratio = emulator / responder (target
-# >= 0.95, the issue on event-driven drives), and the idle CPU (target <= 2 %
-# of a vCPU).
+# server (the mean over the rounds), ratio = the median over the rounds of
+# emulator / responder (target >= 0.95, the issue on event-driven drives), the
+# ratio of the means beside it, and the idle CPU (target <= 2 % of a vCPU).
 #
 # Usage: test/bench/vcan-sdo-ratio.sh [BUILD_DIR]   (default build/default)
 # Environment: ROUNDS (default 3), SECONDS_PER_RUN (default 3), IDLE_S
@@ -103,11 +103,19 @@ if [[ -z $emulator_rate || -z $responder_rate || -z $idle_cpu ]]; then
   echo "vcan-sdo-ratio: a measurement is missing (see the guest's output above)" >&2
   exit 1
 fi
-ratio=$(awk -v a="$emulator_rate" -v b="$responder_rate" 'BEGIN { printf "%.3f", (b > 0 ? a / b : 0) }')
+ratio_of_means=$(awk -v a="$emulator_rate" -v b="$responder_rate" 'BEGIN { printf "%.3f", (b > 0 ? a / b : 0) }')
+# Each round's emulator rate over the responder rate right after it; the
+# median of those is the ratio (robust against one round the host disturbed).
+round_ratios=$(awk '
+    function rate(   i) { for (i = 2; i <= NF; ++i) if (index($i, "rate=") == 1) return substr($i, 6); return 0 }
+    $1 == "@@emulator" { e = rate() }
+    $1 == "@@responder" { r = rate(); if (r > 0) printf "%.3f\n", e / r }' "$log" | sort -n)
+ratio=$(printf '%s\n' "$round_ratios" | awk '{ v[NR] = $1 } END { if (NR == 0) print ""; else if (NR % 2) printf "%.3f", v[(NR + 1) / 2]; else printf "%.3f", (v[NR / 2] + v[NR / 2 + 1]) / 2 }')
 echo
 echo "== vcan-sdo-ratio ($(sed -n 's/^@@guest kernel //p' "$log" | tail -n 1), accel $VCAN_VM_ACCEL, $rounds rounds of $seconds s) =="
 printf '  SDO round trips/s  emulator (5 drives) %s   trivial responder %s\n' "$emulator_rate" "$responder_rate"
-printf '  ratio              %s   (target >= 0.95)\n' "$ratio"
+printf '  ratio              %s, the median of the rounds (%s); of the means %s   (target >= 0.95)\n' "$ratio" \
+  "$(printf '%s' "$round_ratios" | tr '\n' ' ')" "$ratio_of_means"
 printf '  CPU under the client: emulator %s %%, responder %s %% of a vCPU\n' "$emulator_cpu" "$responder_cpu"
 printf '  idle CPU, 5 drives %s %% of a vCPU over %s s   (target <= 2 %%)\n' "$idle_cpu" "$idle_s"
 
@@ -120,7 +128,7 @@ cat > "$json" <<JSON
   "context": {"host_name": "$(hostname)", "date": "$(date -u +%Y-%m-%dT%H:%M:%SZ)", "vm": "run-in-vcan-vm, accel $VCAN_VM_ACCEL"},
   "benchmarks": [
     {"name": "vcan_sdo_ratio_emulator_vs_responder (vcan VM)", "run_type": "iteration", "iterations": $rounds,
-     "real_time": $seconds, "time_unit": "s", "ratio": $ratio, "ratio_target_min": 0.95,
+     "real_time": $seconds, "time_unit": "s", "ratio": ${ratio:-0}, "ratio_target_min": 0.95, "ratio_of_means": $ratio_of_means,
      "emulator_round_trips_per_s": $emulator_rate, "responder_round_trips_per_s": $responder_rate,
      "emulator_cpu_percent": ${emulator_cpu:-0}, "responder_cpu_percent": ${responder_cpu:-0}},
     {"name": "vcan_idle_cpu_five_drives (vcan VM)", "run_type": "iteration", "iterations": 1,
