@@ -154,17 +154,14 @@ class EmulatedDrive::FrameArrival final : public canopen::Service {
 
   void on_frame(const canopen::Frame& frame, TimePoint now, canopen::FrameSink& out) override {
     Cia402Device& device = *drive_.device_;
+    // With a wake bound the cycles due run at the next wake-up, as before
+    // (and the device does not sleep).
+    if (drive_.options_.min_wake_interval > Duration::zero()) return;
     // A sleeping drive stays asleep for an SDO upload: it writes nothing a
     // cycle reads, and what it reads is current (a cycle at rest would
     // publish the same values; read hooks compute theirs).
     if (device.asleep() && sdo_upload(frame)) return;
-    const TimePoint physics = drive_.time_.physics_of(now);
-    // With a wake bound the cycles due run at the next wake-up, as before.
-    if (drive_.options_.min_wake_interval > Duration::zero()) {
-      device.wake(physics);
-    } else {
-      device.before_frame(physics, out);
-    }
+    device.before_frame(drive_.time_.physics_of(now), out);
   }
   void on_time(TimePoint, canopen::FrameSink&) override {}
   std::optional<TimePoint> next_deadline() const override { return std::nullopt; }
@@ -200,7 +197,10 @@ EmulatedDrive::EmulatedDrive(DriveSetup setup, canopen::Executor& executor, std:
   const std::uint8_t node = setup_.settings.node;
   setup_.device.node_id = node;
   setup_.device.truth_objects = setup_.device.truth_objects && options_.truth_objects;
-  setup_.device.event_driven = options_.event_driven;
+  // With a wake bound the cycles are batched at wake-ups anyway, and the
+  // bound's grid follows every wake-up: sleeping would move it. Event-driven
+  // cycles are for the exact mode (no bound).
+  setup_.device.event_driven = options_.event_driven && options_.min_wake_interval == Duration::zero();
 
   store_ = std::make_unique<canopen::ParameterStore>(od_, parameter_file(options_, node), logger_);
   canopen::od::CommunicationConfig communication = communication_config(setup_.device);

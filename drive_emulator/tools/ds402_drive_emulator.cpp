@@ -254,8 +254,10 @@ int run(const Options& o) {
   drive_options.seed = o.seed;
   drive_options.time_scale = o.time_scale;
   // At most one wake-up per millisecond and drive: faster physics runs several
-  // control cycles per wake-up instead of more wake-ups.
-  drive_options.min_wake_interval = std::chrono::milliseconds(1);
+  // control cycles per wake-up instead of more wake-ups. In real time (scale
+  // 1 or slower) no bound: the drives then skip the cycles in which they
+  // stand still (event-driven cycles), and idle drives cost no wake-ups.
+  if (o.time_scale > 1.0) drive_options.min_wake_interval = std::chrono::milliseconds(1);
   drive_options.truth_objects = !o.no_truth;
   if (!o.store_dir.empty()) {
     std::error_code ec;

@@ -107,8 +107,9 @@ struct EmulatedDriveOptions {
   /// cycles run per wake-up. 0: every cycle (exact timing of PDOs / EMCYs).
   canopen::Duration min_wake_interval{0};
   /// Skip the control cycles of a drive that stands still with nothing to do
-  /// (DeviceConfig::event_driven; overrides the setup's). false: every cycle
-  /// runs, the reference for the equivalence test.
+  /// (DeviceConfig::event_driven; overrides the setup's), without a wake
+  /// bound only (min_wake_interval 0). false: every cycle runs, the
+  /// reference for the equivalence test.
   bool event_driven = true;
   /// Keep the log of true switch and index edges (Axis::truth_edges).
   bool record_truth_edges = false;
