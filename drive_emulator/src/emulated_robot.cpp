@@ -162,6 +162,42 @@ class EmulatedDrive::DeviceService final : public canopen::Service {
   HomingState homing_ = HomingState::Idle;
 };
 
+// Added to the driver before the node: a frame reaches the device before the
+// node acts on it (Cia402Device::before_frame).
+class EmulatedDrive::FrameArrival final : public canopen::Service {
+ public:
+  explicit FrameArrival(EmulatedDrive& drive) : drive_(drive) {}
+
+  void on_frame(const canopen::Frame& frame, TimePoint now, canopen::FrameSink& out) override {
+    Cia402Device& device = *drive_.device_;
+    // With a wake bound the cycles due run at the next wake-up, as before
+    // (and the device does not sleep).
+    if (drive_.options_.min_wake_interval > Duration::zero()) return;
+    // A sleeping drive stays asleep for an SDO upload: it writes nothing a
+    // cycle reads, and what it reads is current (a cycle at rest would
+    // publish the same values; read hooks compute theirs).
+    if (device.asleep() && sdo_upload(frame)) return;
+    device.before_frame(drive_.time_.physics_of(now), out);
+  }
+  void on_time(TimePoint, canopen::FrameSink&) override {}
+  std::optional<TimePoint> next_deadline() const override { return std::nullopt; }
+
+ private:
+  // A request to this node's SDO server (CiA 301 §7.2.4.3) whose client
+  // command specifier is 2 (initiate upload), 3 (upload segment), 4 (abort)
+  // or 5 (block upload): the server only reads.
+  bool sdo_upload(const canopen::Frame& frame) const {
+    const std::uint32_t cob = drive_.node_->sdo_server().request_cob_id();
+    if (frame.is_extended() || frame.is_remote() || frame.len == 0 || frame.id != (cob & canopen::kStandardIdMask)) {
+      return false;
+    }
+    const unsigned ccs = frame.data[0] >> 5U;
+    return ccs == 2 || ccs == 3 || ccs == 4 || ccs == 5;
+  }
+
+  EmulatedDrive& drive_;
+};
+
 // ---- EmulatedDrive ---------------------------------------------------------------
 
 EmulatedDrive::EmulatedDrive(DriveSetup setup, canopen::Executor& executor, std::unique_ptr<canopen::Bus> bus,
@@ -177,6 +213,10 @@ EmulatedDrive::EmulatedDrive(DriveSetup setup, canopen::Executor& executor, std:
   const std::uint8_t node = setup_.settings.node;
   setup_.device.node_id = node;
   setup_.device.truth_objects = setup_.device.truth_objects && options_.truth_objects;
+  // With a wake bound the cycles are batched at wake-ups anyway, and the
+  // bound's grid follows every wake-up: sleeping would move it. Event-driven
+  // cycles are for the exact mode (no bound).
+  setup_.device.event_driven = options_.event_driven && options_.min_wake_interval == Duration::zero();
 
   store_ = std::make_unique<canopen::ParameterStore>(od_, parameter_file(options_, node), logger_);
   canopen::od::CommunicationConfig communication = communication_config(setup_.device);
@@ -191,6 +231,18 @@ EmulatedDrive::EmulatedDrive(DriveSetup setup, canopen::Executor& executor, std:
   store_->take_defaults();  // the device's factory settings: what 0x1011 "load" gives back
   store_->report_through(*node_);
 
+  // The controller's acceptance filters: the endpoint (the kernel for
+  // SocketCAN) drops what the node would ignore, so the other nodes' PDOs
+  // neither wake this drive nor cost it a receive.
+  const auto apply_filters = [this] {
+    if (const std::error_code ec = bus_->set_filters(node_->acceptance_filters())) {
+      logger_->warn("{}: acceptance filters not set ({}); the drive takes every frame", bus_->interface_name(),
+                    ec.message());
+      (void)bus_->set_filters({});
+    }
+  };
+  apply_filters();
+  node_->on_acceptance_change(apply_filters);
   node_->on_reset([this](canopen::ResetKind kind) { complete_reset(kind); });
   node_->on_sync([this](const canopen::SyncEvent& sync) { device_->on_sync(time_.physics_of(sync.time)); });
   // The end of the connection to the master (CiA 402 0x6007): a heartbeat
@@ -207,7 +259,9 @@ EmulatedDrive::EmulatedDrive(DriveSetup setup, canopen::Executor& executor, std:
   });
 
   device_service_ = std::make_unique<DeviceService>(*this);
+  frame_arrival_ = std::make_unique<FrameArrival>(*this);
   driver_ = std::make_unique<canopen::ServiceDriver>(executor_, *bus_, logger_);
+  driver_->add(*frame_arrival_);
   driver_->add(*node_);
   driver_->add(*device_service_);
   log_start_up();

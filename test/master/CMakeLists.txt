@@ -15,6 +15,7 @@ ds402_test(NAME test_master LABEL master
     test_motion.cpp
     test_trajectory.cpp
     test_homing_trace.cpp
+    test_event_driven.cpp
   LIBRARIES master_cli ds402::drive_emulator ${CMAKE_DL_LIBS})
 add_dependencies(test_master getabspos)
 target_compile_definitions(test_master PRIVATE
