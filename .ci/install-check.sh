@@ -20,7 +20,16 @@ pids=()
 restore() {
   for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
   wait 2>/dev/null || true
-  if [ -d "$hidden" ] && [ ! -e "$root" ]; then mv "$hidden" "$root"; fi
+  if [ -d "$hidden" ]; then
+    # Something recreated the checkout's path while it was away (a build
+    # running in it): leave both for a person to sort out, and say so.
+    if [ -e "$root" ]; then
+      echo "install-check: FAIL: $root was recreated while the checkout was away; the checkout is at $hidden (move it back by hand; run this script only when nothing else uses the checkout)" >&2
+      rm -rf "$tmp"
+      exit 1
+    fi
+    mv "$hidden" "$root"
+  fi
   rm -rf "$tmp"
 }
 trap restore EXIT

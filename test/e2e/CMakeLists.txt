@@ -95,6 +95,13 @@ set_tests_properties("e2e: ds402-master trajectory against ds402-drive-emulator 
   LABELS e2e
   TIMEOUT 400)
 
+# A sanitizer build (the asan / tsan presets): the hub's load tests skip there
+# (the scripts say why).
+set(ds402_sanitized "")
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=([a-z,]+)")
+  set(ds402_sanitized "${CMAKE_MATCH_1}")
+endif()
+
 # Issue 20, the ipc: hub under load (python3, standard library only): home-all
 # while a process opens and closes 200 connections at a time (the hub limited
 # to 64 clients, so most are refused); the hub's memory with 1000 idle clients.
@@ -107,12 +114,16 @@ add_test(NAME "e2e: ipc: home-all succeeds while a process churns connections to
 # 0.3 s TPDO watch, which is not what this test is about.
 set_tests_properties("e2e: ipc: home-all succeeds while a process churns connections to the hub" PROPERTIES
   LABELS e2e
+  ENVIRONMENT "DS402_SANITIZED=${ds402_sanitized}"
+  SKIP_RETURN_CODE 77
   RUN_SERIAL TRUE
   TIMEOUT 180)
 add_test(NAME "e2e: ipc: the hub's memory with 1000 idle clients stays under 64 MB"
   COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/ipc_hub_idle.sh $<TARGET_FILE:ds402-can> ${DS402_DEBIAN_PYTHON})
 set_tests_properties("e2e: ipc: the hub's memory with 1000 idle clients stays under 64 MB" PROPERTIES
   LABELS e2e
+  ENVIRONMENT "DS402_SANITIZED=${ds402_sanitized}"
+  SKIP_RETURN_CODE 77
   RUN_SERIAL TRUE
   TIMEOUT 120)
 

@@ -16,6 +16,16 @@
 
 set -u
 
+# Under a sanitizer the master and the drives run several times slower while
+# the churn does not, and the allocator, not the hub, sets the memory: what
+# this test pins (home-all within the master's time-outs, the hub's peak) holds
+# for the plain build, where it runs. The hub's refusal path runs under the
+# sanitizers in test_ipc_access.
+if [ -n "${DS402_SANITIZED:-}" ]; then
+  echo "skipped: a sanitizer build (${DS402_SANITIZED}); run in the default build"
+  exit 77
+fi
+
 can=${1:?usage: ipc_hub_churn.sh ds402-can ds402-drive-emulator ds402-master robot.toml python3}
 emulator=${2:?missing ds402-drive-emulator}
 master=${3:?missing ds402-master}

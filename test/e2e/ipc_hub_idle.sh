@@ -7,6 +7,13 @@
 
 set -u
 
+# A sanitizer's allocator (ASan's quarantine and shadow memory) says nothing
+# about the hub's own memory: the bound is checked in the plain build only.
+if [ -n "${DS402_SANITIZED:-}" ]; then
+  echo "skipped: a sanitizer build (${DS402_SANITIZED}); the memory bound is checked in the default build"
+  exit 77
+fi
+
 can=${1:?usage: ipc_hub_idle.sh ds402-can python3}
 python=${2:?missing python3}
 here=$(dirname "${BASH_SOURCE[0]}")
