@@ -1,5 +1,7 @@
 #include "study/study_report.hpp"
 
+#include "study/study_rows.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -19,14 +21,6 @@
 namespace study {
 
 namespace {
-
-std::ofstream open_for_writing(const std::filesystem::path& file) {
-  std::ofstream out(file);
-  if (!out)
-    throw std::runtime_error(fmt::format("cannot write {}: check that its folder exists and is writable",
-                                         file.string()));
-  return out;
-}
 
 std::string label(emulator::SwitchType type, Strategy strategy) {
   return fmt::format("{} / {}", emulator::to_string(type), to_string(strategy));

@@ -12,8 +12,6 @@
 
 namespace study {
 
-namespace {
-
 std::ofstream open_for_writing(const std::filesystem::path& file) {
   std::ofstream out(file);
   if (!out)
@@ -21,6 +19,8 @@ std::ofstream open_for_writing(const std::filesystem::path& file) {
                                          file.string()));
   return out;
 }
+
+namespace {
 
 std::string cycles_header() {
   std::string h = "switch_type,strategy,cycle,seed,complete,simulated_s";

@@ -11,6 +11,7 @@
 // the very values the run computed.
 
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 #include <vector>
 
@@ -18,6 +19,10 @@
 #include "study/hazard_sweep.hpp"
 
 namespace study {
+
+/// `file` opened for writing; std::runtime_error saying what to check when it
+/// cannot be (the rows and the report write every file through it).
+std::ofstream open_for_writing(const std::filesystem::path& file);
 
 /// A row file that is not what ds402-study writes: "file:line: what is wrong".
 class RowsError : public std::runtime_error {
