@@ -7,11 +7,17 @@
 // whole engine again: about 3.5 s of the 6 s a small file of canopen/ takes at
 // -O2 -g. libfmt.so already holds that instantiation (format.cc); declaring it
 // extern here makes each file use it. fmt 10 declares it itself.
+//
+// GCC only: libfmt.so is built by GCC, and clang mangles the dependent
+// std::is_same in the template's signature differently (`sr3std7is_same`
+// against GCC's `srSt7is_same`), so a clang object would reference a symbol
+// the library does not have (the fuzzers, built by clang, failed to link).
 #pragma once
 
 #include <fmt/format.h>
 
-#if FMT_VERSION >= 90000 && FMT_VERSION < 100000 && !defined(FMT_HEADER_ONLY)
+#if FMT_VERSION >= 90000 && FMT_VERSION < 100000 && !defined(FMT_HEADER_ONLY) && \
+    defined(__GNUC__) && !defined(__clang__)
 namespace fmt {
 inline namespace v9 {
 namespace detail {
