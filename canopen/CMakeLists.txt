@@ -68,6 +68,7 @@ target_sources(canopen_io PRIVATE
   src/ipc_socket.cpp
   src/sim_bus.cpp
   src/bus_uri.cpp
+  src/reconnecting_bus.cpp
 
   # executors, and the driver that runs the engines on one
   src/sim_executor.cpp

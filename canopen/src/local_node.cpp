@@ -15,8 +15,6 @@ namespace {
 constexpr std::uint16_t k1006_communication_cycle_period = 0x1006;
 constexpr std::uint16_t k1007_synchronous_window_length = 0x1007;
 constexpr std::uint16_t k1019_sync_counter_overflow = 0x1019;
-constexpr std::uint16_t k100C_guard_time = 0x100C;
-constexpr std::uint16_t k100D_life_time_factor = 0x100D;
 constexpr std::uint16_t k1029_error_behaviour = 0x1029;
 constexpr std::uint8_t k1029_communication_error = 1;
 
@@ -232,9 +230,9 @@ void LocalNode::wire_parameters() {
     life_guarding_.set_heartbeat_producer_time(ms);
     return heartbeat_producer_.set_producer_time(ms, now_);
   });
-  wire<std::uint16_t>(k100C_guard_time, 0,
+  wire<std::uint16_t>(od::k100C_guard_time, 0,
                       [this](std::uint16_t ms, W) { return life_guarding_.set_guard_time(ms); });
-  wire<std::uint8_t>(k100D_life_time_factor, 0, [this](std::uint8_t factor, W) {
+  wire<std::uint8_t>(od::k100D_life_time_factor, 0, [this](std::uint8_t factor, W) {
     return life_guarding_.set_life_time_factor(factor);
   });
   wire<std::uint32_t>(k1012_cob_id_time, 0,
@@ -308,9 +306,9 @@ void LocalNode::load_parameters() {
       static_cast<std::uint16_t>(u32(od::k1017_producer_heartbeat_time, 0, 0));
   (void)heartbeat_producer_.set_producer_time(producer_time, now_);
   life_guarding_.set_heartbeat_producer_time(producer_time);
-  (void)life_guarding_.set_guard_time(static_cast<std::uint16_t>(u32(k100C_guard_time, 0, 0)));
+  (void)life_guarding_.set_guard_time(static_cast<std::uint16_t>(u32(od::k100C_guard_time, 0, 0)));
   (void)life_guarding_.set_life_time_factor(
-      static_cast<std::uint8_t>(u32(k100D_life_time_factor, 0, 0)));
+      static_cast<std::uint8_t>(u32(od::k100D_life_time_factor, 0, 0)));
   (void)time_stamp_.set_cob_id(u32(k1012_cob_id_time, 0, kDefaultCobIdTime));
   for (std::uint8_t s = 1; s <= heartbeat_consumer_.entry_count(); ++s) {
     (void)heartbeat_consumer_.set_entry(s, u32(od::k1016_consumer_heartbeat_time, s, 0));

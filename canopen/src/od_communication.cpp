@@ -167,6 +167,10 @@ void add_communication_objects(ObjectDictionary& dict, const CommunicationConfig
   dict.add_var(k1008_manufacturer_device_name, string_spec("Manufacturer device name", c.device_name));
   dict.add_var(k1009_manufacturer_hardware_version, string_spec("Manufacturer hardware version", c.hardware_version));
   dict.add_var(k100A_manufacturer_software_version, string_spec("Manufacturer software version", c.software_version));
+  if (c.life_guarding_objects) {
+    dict.add_var(k100C_guard_time, {.name = "Guard time", .type = DataType::Unsigned16, .storable = true});
+    dict.add_var(k100D_life_time_factor, {.name = "Life time factor", .type = DataType::Unsigned8, .storable = true});
+  }
 
   // 0x1010 / 0x1011 (CiA 301 §7.5.2.13, .14): sub 1 all, 2 communication,
   // 3 application, 4 manufacturer defined parameters. A read gives bit 0 =

@@ -83,10 +83,28 @@ struct SdoClient::Impl {
   std::size_t sub_block_segments = 0;
   std::size_t acked_segments = 0;
 
+  std::uint64_t awaiting = 0;  // requests sent outside block transfers, not answered yet
   std::deque<Request> queue;
   bool cancelling = false;  // in cancel_all(): requests from callbacks wait in the queue
 
-  void send(const Frame& f) { out->send(f); }
+  void send(const Frame& f) {
+    // Outside block transfers every request the client sends but an abort is
+    // answered by exactly one frame of its server (CiA 301 §7.2.4.3).
+    if (!is_block && f.data[0] != sdo::kAbortByte)
+      ++awaiting;
+    out->send(f);
+  }
+  /// A frame on the response COB-ID: one answer more than the requests asked
+  /// for means a second server answers as the same node-ID.
+  void count_response() {
+    if (state != State::Idle && is_block)
+      return;
+    if (awaiting == 0) {
+      ++counters.unrequested_responses;
+      return;
+    }
+    --awaiting;
+  }
   void progress() { deadline = now + timeout; }
   bool same_object(const Frame& f) const noexcept { return sdo::index_of(f) == index && sdo::sub_of(f) == sub; }
 
@@ -505,7 +523,9 @@ SdoClient::~SdoClient() = default;
 
 void SdoClient::on_frame(const Frame& frame, TimePoint now, FrameSink& out) {
   Impl& c = *impl_;
-  if (c.state == Impl::State::Idle || !sdo::is_sdo_frame(frame, c.response_id)) return;
+  if (!sdo::is_sdo_frame(frame, c.response_id)) return;
+  c.count_response();
+  if (c.state == Impl::State::Idle) return;
   c.now = now;
   c.out = &out;
   c.handle(frame);

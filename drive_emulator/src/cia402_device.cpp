@@ -191,6 +191,38 @@ void Cia402Device::reset_application(canopen::TimePoint now) {
   invalidate_home();
 }
 
+// ---- connection loss (0x6007) ------------------------------------------------------
+
+void Cia402Device::abort_connection(ConnectionLoss cause, canopen::TimePoint now) {
+  const char* what = "the bus went away";
+  if (cause == ConnectionLoss::Heartbeat) what = "the master's heartbeat was lost (0x1016)";
+  if (cause == ConnectionLoss::LifeGuarding) what = "life guarding failed (0x100C x 0x100D)";
+  const auto option = e_->abort_connection_option->get<std::int16_t>();
+  switch (static_cast<AbortConnectionOption>(option)) {
+    case AbortConnectionOption::NoAction:
+      logger_->warn("{}: 0x6007 = 0, no action; the drive goes on in {}", what,
+                    cia402::to_string(state_machine_.state()));
+      return;
+    case AbortConnectionOption::Fault: {
+      logger_->warn("{}: 0x6007 = 1, fault", what);
+      const auto code = cause == ConnectionLoss::Bus ? DeviceErrorCode::CommunicationError
+                                                     : DeviceErrorCode::LifeGuardOrHeartbeatError;
+      enter_fault(static_cast<std::uint16_t>(code), canopen::ErrorRegister::Communication, now);
+      return;
+    }
+    case AbortConnectionOption::DisableVoltage:
+      logger_->warn("{}: 0x6007 = 2, disable voltage", what);
+      apply_controlword(cia402::controlword_for(cia402::DriveCommand::DisableVoltage), canopen::Via::Local, now);
+      return;
+    case AbortConnectionOption::QuickStop:
+      logger_->warn("{}: 0x6007 = 3, quick stop", what);
+      apply_controlword(cia402::controlword_for(cia402::DriveCommand::QuickStop), canopen::Via::Local, now);
+      return;
+  }
+  logger_->warn("{}: 0x6007 = {} is not an option this drive has; quick stop", what, option);
+  apply_controlword(cia402::controlword_for(cia402::DriveCommand::QuickStop), canopen::Via::Local, now);
+}
+
 // ---- control cycle ------------------------------------------------------------
 
 void Cia402Device::control_cycle(canopen::TimePoint cycle_time) {

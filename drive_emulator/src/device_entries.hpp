@@ -9,6 +9,7 @@
 namespace emulator {
 
 struct Cia402Device::Entries {
+  canopen::Entry* abort_connection_option;
   canopen::Entry* error_code;
   canopen::Entry* statusword;
   canopen::Entry* quick_stop_option;
@@ -52,6 +53,7 @@ struct Cia402Device::Entries {
     namespace od = cia402::od;
     const auto at = [&d](std::uint16_t index, std::uint8_t sub = 0) { return &d.at(index, sub); };
     Entries e{};
+    e.abort_connection_option = at(od::k6007_abort_connection_option_code);
     e.error_code = at(od::k603f_error_code);
     e.statusword = at(od::k6041_statusword);
     e.quick_stop_option = at(od::k605a_quick_stop_option_code);

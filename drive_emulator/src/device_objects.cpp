@@ -85,6 +85,9 @@ void Cia402Device::add_objects() {
   auto& d = od_;
   const DeviceConfig& c = config_;
 
+  // 0x6007: 0..3 are CiA 402's; negative (manufacturer-specific) values this drive does not have.
+  d.add_var(od::k6007_abort_connection_option_code,
+            option_code("Abort connection option code", static_cast<std::int16_t>(c.abort_connection_option), 0, 3));
   d.add_var(od::k603f_error_code, process("Error code", Unsigned16));
   d.add_var(od::k6040_controlword, spec("Controlword", Unsigned16, Access::ReadWrite, 0, true));
   d.add_var(od::k6041_statusword, process("Statusword", Unsigned16));

@@ -98,6 +98,7 @@ class EmulatedDrive::DeviceService final : public canopen::Service {
 
   void on_time(TimePoint now, canopen::FrameSink& out) override {
     last_wake_ = now;
+    watch_link(now);
     drive_.device_->on_time(drive_.time_.physics_of(now), out);
     observe();
   }
@@ -112,6 +113,20 @@ class EmulatedDrive::DeviceService final : public canopen::Service {
   }
 
  private:
+  // The drive's CAN link (a controller's bus-off, the ipc: hub gone) is the
+  // third event of 0x6007: looked at every wake-up, acted on when it leaves Up.
+  void watch_link(TimePoint now) {
+    const bool up = drive_.bus_->link_state() == canopen::LinkState::Up;
+    if (link_up_ && !up) {
+      drive_.logger_->warn("the bus went away ({}: {})", canopen::to_string(drive_.bus_->link_state()),
+                           drive_.bus_->error().message());
+      drive_.device_->abort_connection(Cia402Device::ConnectionLoss::Bus, drive_.time_.physics_of(now));
+    } else if (!link_up_ && up) {
+      drive_.logger_->info("the bus is back");
+    }
+    link_up_ = up;
+  }
+
   void observe() {
     const Cia402Device& device = *drive_.device_;
     auto& log = *drive_.logger_;
@@ -141,6 +156,7 @@ class EmulatedDrive::DeviceService final : public canopen::Service {
   }
 
   EmulatedDrive& drive_;
+  bool link_up_ = true;
   std::optional<TimePoint> last_wake_;
   cia402::DriveState state_ = cia402::DriveState::NotReadyToSwitchOn;
   HomingState homing_ = HomingState::Idle;
@@ -204,6 +220,7 @@ EmulatedDrive::EmulatedDrive(DriveSetup setup, canopen::Executor& executor, std:
 
   store_ = std::make_unique<canopen::ParameterStore>(od_, parameter_file(options_, node), logger_);
   canopen::od::CommunicationConfig communication = communication_config(setup_.device);
+  communication.life_guarding_objects = true;  // a master may guard instead of consuming heartbeat
   store_->attach(communication);
   canopen::od::add_communication_objects(od_, communication);
   node_ = std::make_unique<canopen::LocalNode>(od_, node, logger_);
@@ -228,6 +245,18 @@ EmulatedDrive::EmulatedDrive(DriveSetup setup, canopen::Executor& executor, std:
   node_->on_acceptance_change(apply_filters);
   node_->on_reset([this](canopen::ResetKind kind) { complete_reset(kind); });
   node_->on_sync([this](const canopen::SyncEvent& sync) { device_->on_sync(time_.physics_of(sync.time)); });
+  // The end of the connection to the master (CiA 402 0x6007): a heartbeat
+  // consumer time-out (the master configures 0x1016 with its own heartbeat)
+  // or a life-guarding event, after the node's own CiA 301 reaction (EMCY
+  // 0x8130, 0x1029).
+  node_->on_heartbeat_event([this](const canopen::HeartbeatEvent& e) {
+    if (e.kind == canopen::HeartbeatEventKind::Timeout)
+      device_->abort_connection(Cia402Device::ConnectionLoss::Heartbeat, time_.physics_of(e.time));
+  });
+  node_->on_life_guarding_event([this](const canopen::LifeGuardingEvent& e) {
+    if (e.kind == canopen::LifeGuardingEventKind::Timeout)
+      device_->abort_connection(Cia402Device::ConnectionLoss::LifeGuarding, time_.physics_of(e.time));
+  });
 
   device_service_ = std::make_unique<DeviceService>(*this);
   frame_arrival_ = std::make_unique<FrameArrival>(*this);

@@ -14,7 +14,9 @@
 // Bus: --bus, else the configuration's [bus] uri, else vcan0 when that
 // interface is up, else ipc:ds402. On ipc: the emulator serves the hub itself
 // when none is running (NAME.sock in canopen::ipc_directory()), for at most
-// --hub-max-clients clients.
+// --hub-max-clients clients; a hub of another process that goes away is
+// reconnected to (50 ms, doubling to 2 s), the drives keeping their state (and
+// reacting per 0x6007) meanwhile.
 //
 // Configuration: --config, else DS402_CONFIG, else <prefix>/share/ds402/robot.toml
 // beside the installed program, else (from a build tree) the source tree's
@@ -54,6 +56,7 @@
 #include "canopen/eds.hpp"
 #include "canopen/ipc_hub.hpp"
 #include "canopen/realtime_executor.hpp"
+#include "canopen/reconnecting_bus.hpp"
 #include "canopen/sim_bus.hpp"
 #include "canopen/shared_bus.hpp"
 #include "canopen/sim_executor.hpp"
@@ -260,7 +263,7 @@ int run(const Options& o) {
   std::unique_ptr<canopen::SharedBus> shared;
   std::unique_ptr<emulator::EmulatedRobot> robot;
   try {
-    shared = std::make_unique<canopen::SharedBus>(executor, canopen::open_bus(uri));
+    shared = std::make_unique<canopen::SharedBus>(executor, canopen::open_reconnecting(uri, log));
     robot = std::make_unique<emulator::EmulatedRobot>(
         setup, nodes, executor, [&](std::uint8_t) { return shared->attach(); }, log, drive_options);
   } catch (const std::system_error& e) {
@@ -271,8 +274,10 @@ int run(const Options& o) {
     return kBadArguments;
   }
 
-  // The bus going away for good (a hub run by another process, a removed
-  // SocketCAN interface) ends the emulator with a bus error.
+  // The bus going away for good (a removed SocketCAN interface) ends the
+  // emulator with a bus error. An ipc: hub run by another process that goes
+  // away is reconnected to (ReconnectingBus: 50 ms doubling to 2 s); the
+  // drives keep their state meanwhile, and react per 0x6007.
   int result = kOk;
   std::function<void()> check_bus = [&] {
     for (const auto& drive : robot->drives()) {

@@ -26,8 +26,12 @@
  *
  * Time bound: the first call, and a call that retries a bus that was down (at
  * most once a second; calls in between return GETABSPOS_BUS_DOWN at once),
- * waits at most 350 ms for the first TPDOs of every axis; every other call
- * only takes a mutex and copies six numbers.
+ * returns at the latest 350 ms after it was made, reading the configuration
+ * and opening the bus included: it waits for the first TPDOs of every axis
+ * until then. The one thing the bound cannot include is the scheduler: the
+ * calling thread runs again when the kernel wakes it after that deadline
+ * (microseconds on an idle machine, more on a saturated one). Every other
+ * call only takes a mutex and copies six numbers.
  */
 #ifndef GETABSPOS_H
 #define GETABSPOS_H
@@ -53,7 +57,8 @@ enum GetAbsPosStatus {
   GETABSPOS_OK = 0,        /**< all five positions are valid */
   GETABSPOS_NOT_HOMED = 1, /**< an axis's TPDO1 does not show homing mode 6 with statusword bit 12
                                 (homing attained) set and bit 13 clear; values are unreferenced */
-  GETABSPOS_BUS_DOWN = 2,  /**< the bus could not be opened or went away (values 0) */
+  GETABSPOS_BUS_DOWN = 2,  /**< the bus could not be opened or went away (values 0); an ipc:
+                                hub that restarts is reconnected to (50 ms doubling to 2 s) */
   GETABSPOS_NODE_LOST = 3, /**< a drive sent no TPDO for 3 x its 100 ms event timer (or never) */
   GETABSPOS_NOT_CONFIGURED = 4,   /**< the configuration could not be read; see DS402_CONFIG */
   GETABSPOS_INVALID_ARGUMENT = 5, /**< a NULL pointer was passed */
@@ -69,7 +74,7 @@ typedef int(GETABSPOS_CALL* CncGetAbsolutePositionType)(double* x, double* y, do
  * shaft, from the homed encoder counts, and c = 0 (the robot has five axes).
  * Returns a GetAbsPosStatus; when several apply, the first of NOT_CONFIGURED,
  * BUS_DOWN, NODE_LOST, NOT_HOMED. Thread-safe. Never throws; blocks at most
- * as said above (350 ms on the first call).
+ * as said above (350 ms after the first call began).
  */
 GETABSPOS_API int GETABSPOS_CALL GetAbsolutePosition(double* x, double* y, double* z, double* a,
                                                      double* b, double* c);

@@ -83,6 +83,7 @@ void Master::BringUpRun::start() {
     }
     waiting_.insert(r.node);
   }
+  m_.start_heartbeat();
   // The drives stop their TPDOs while they reset: no "lost" alarms meanwhile.
   m_.image_->set_active(false, m_.executor_.now());
   m_.logger_->info("bring-up: NMT reset communication of {} node(s)", report_.nodes.size());
@@ -105,20 +106,90 @@ void Master::BringUpRun::start() {
 }
 
 void Master::BringUpRun::on_boot_up(std::uint8_t node) {
-  if (detached_ || phase_ != Phase::WaitBootUp || waiting_.erase(node) == 0)
+  if (detached_ || (phase_ != Phase::WaitBootUp && phase_ != Phase::Settle))
     return;
+  const bool ours = std::any_of(report_.nodes.begin(), report_.nodes.end(),
+                                [node](const NodeBringUp& r) { return r.node == node; });
+  if (!ours)
+    return;
+  boot_ups_[node].push_back(m_.executor_.now());
+  if (waiting_.erase(node) == 0)
+    return;  // a second boot-up: judged when the boot-ups have settled
   for (auto& r : report_.nodes) {
     if (r.node == node)
       r.booted = true;
   }
   if (!waiting_.empty())
     return;
+  phase_ = Phase::Settle;
+  auto self = shared_from_this();
+  m_.executor_.schedule_after(kBootUpSettle, [self, alive = m_.alive_] {
+    if (*alive && !self->detached_ && self->phase_ == Phase::Settle)
+      self->settled();
+  });
+}
+
+// One reset, one boot-up (CiA 301 §7.2.8.3.2.1). Two can also be a boot-up of
+// the drive's own power-on that crossed the reset on the bus, so a node that
+// sent two is reset once more; two again are two devices on one node-ID.
+void Master::BringUpRun::settled() {
+  std::vector<std::uint8_t> again;
+  for (const auto& [node, times] : boot_ups_) {
+    if (times.size() < 2)
+      continue;
+    if (confirming_.count(node) != 0) {
+      const auto gap = std::chrono::duration<double, std::milli>(times[1] - times[0]).count();
+      const std::string evidence =
+          fmt::format("two boot-ups {:.1f} ms apart after one NMT reset, twice", gap);
+      m_.node_state(node).duplicate = evidence;
+      m_.logger_->error("{}: two devices answer as node-ID {} ({})", m_.axis_label(node), node,
+                        evidence);
+      on_duplicate(node, evidence);
+      return;
+    }
+    again.push_back(node);
+  }
+  if (again.empty()) {
+    m_.executor_.cancel(boot_timer_);
+    configure_all();
+    return;
+  }
+  phase_ = Phase::WaitBootUp;
   m_.executor_.cancel(boot_timer_);
-  configure_all();
+  auto self = shared_from_this();
+  boot_timer_ = m_.executor_.schedule_after(m_.options_.boot_up_timeout, [self, alive = m_.alive_] {
+    if (*alive && !self->detached_)
+      self->boot_up_timeout();
+  });
+  for (const auto n : again) {
+    m_.logger_->info("{}: two boot-ups after one NMT reset; resetting it once more to tell a second "
+                     "device from a boot-up of its power-on",
+                     m_.axis_label(n));
+    confirming_.insert(n);
+    boot_ups_[n].clear();
+    waiting_.insert(n);
+    m_.nmt_.reset_communication(n, m_.driver_.sink());
+  }
+  m_.driver_.poke();
+}
+
+void Master::BringUpRun::on_duplicate(std::uint8_t node, const std::string& evidence) {
+  if (detached_ || phase_ == Phase::Finished)
+    return;
+  const bool ours = std::any_of(report_.nodes.begin(), report_.nodes.end(),
+                                [node](const NodeBringUp& r) { return r.node == node; });
+  if (!ours)
+    return;
+  Failure f = m_.duplicate_failure(node, evidence);
+  for (auto& r : report_.nodes) {
+    if (r.node == node)
+      r.failure = f;
+  }
+  finish(std::move(f));
 }
 
 void Master::BringUpRun::boot_up_timeout() {
-  if (phase_ != Phase::WaitBootUp)
+  if (phase_ != Phase::WaitBootUp || waiting_.empty())
     return;
   std::string missing;
   for (const auto n : waiting_) {
@@ -235,6 +306,21 @@ std::vector<Step> Master::BringUpRun::configuration(std::uint8_t node, NodeBring
   };
   steps.push_back(
       write_u16(od301::k1017_producer_heartbeat_time, 0, m.options_.heartbeat_producer_ms));
+  // The drive consumes the master's heartbeat (CiA 301 §7.5.2.20: node-ID in
+  // bits 23..16, the consumer time in ms in 15..0) and reacts to its loss per
+  // 0x6007 (CiA 402): a master that dies mid-motion stops the drives.
+  if (m.heartbeat_node_ != 0) {
+    const std::uint32_t entry = static_cast<std::uint32_t>(m.heartbeat_node_) << 16 |
+                                m.options_.drive_heartbeat_consumer_ms;
+    steps.emplace_back([&m, node, entry](FailureDone next) {
+      m.write_value<std::uint32_t>(node, od301::k1016_consumer_heartbeat_time, 1, entry,
+                                   [&m, node, next](const Failure& f) {
+                                     if (!f)
+                                       m.consuming_.insert(node);
+                                     next(f);
+                                   });
+    });
+  }
   const auto& h = m.axis(node)->homing;
   steps.emplace_back([&m, node, method = h.method](FailureDone next) {
     m.write_homing_method(node, method, next);
@@ -344,8 +430,13 @@ void Master::BringUpRun::check_tpdo(std::uint8_t node, std::uint8_t tpdo, NodeBr
 void Master::BringUpRun::node_configured(std::size_t slot, const Failure& failure) {
   if (detached_ || phase_ == Phase::Finished)
     return;
-  if (failure)
+  if (failure) {
     report_.nodes[slot].failure = failure;
+  } else if (const std::string evidence = m_.duplicate_evidence(report_.nodes[slot].node);
+             !evidence.empty()) {
+    // Every transfer went through, but more answers came than were asked for.
+    report_.nodes[slot].failure = m_.duplicate_failure(report_.nodes[slot].node, evidence);
+  }
   if (--open_ > 0)
     return;
   for (const auto& r : report_.nodes) {
@@ -364,8 +455,15 @@ void Master::BringUpRun::start_nodes() {
         sub++, canopen::HeartbeatConsumerEntry{a.node, m_.options_.heartbeat_consumer_ms});
   }
   m_.image_->set_active(true, m_.executor_.now());
-  for (const auto& r : report_.nodes)
+  // A drive monitors the master's heartbeat from the first one it hears (CiA
+  // 301 §7.2.8.3.2.2): one now, off the 100 ms cadence, so that a master that
+  // dies as soon as the PDOs run already stops the drives.
+  if (m_.heartbeat_node_ != 0 && !m_.consuming_.empty())
+    m_.driver_.sink().send(canopen::make_heartbeat_frame(m_.heartbeat_node_, canopen::NmtState::Operational));
+  for (const auto& r : report_.nodes) {
     m_.nmt_.start(r.node, m_.driver_.sink());
+    m_.nmt_started_.insert(r.node);
+  }
   m_.driver_.poke();
   m_.logger_->info("bring-up: NMT start; waiting for the first TPDOs");
   open_ = report_.nodes.size();
@@ -413,7 +511,7 @@ void Master::BringUpRun::finish(Failure failure) {
     return;
   phase_ = Phase::Finished;
   m_.executor_.cancel(boot_timer_);
-  report_.failure = std::move(failure);
+  report_.failure = m_.bus_judged(std::move(failure), started_);
   report_.duration = m_.executor_.now() - started_;
   auto self = shared_from_this();
   auto& runs = m_.bring_ups_;

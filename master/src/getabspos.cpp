@@ -8,8 +8,11 @@
 // answers from a snapshot the background thread keeps under a mutex.
 //
 // Bounds: the first call (and a call that reconnects after the bus went down,
-// at most once per kRetryInterval) waits up to kFirstCallWait for the first
-// TPDO1 and TPDO2 of every axis; any other call only takes the mutex.
+// at most once per kRetryInterval) waits for the first TPDO1 and TPDO2 of
+// every axis until kFirstCallWait after the call began (the configuration,
+// the bus and the thread started within it); any other call only takes the
+// mutex. What the bound cannot cover is the scheduler: the caller's thread
+// runs again when the kernel wakes it after the deadline.
 //
 // Status, in this order of precedence: NOT_CONFIGURED (the configuration could
 // not be read), BUS_DOWN (the bus could not be opened, or the hub hung up),
@@ -36,6 +39,7 @@
 
 #include "canopen/bus_uri.hpp"
 #include "canopen/realtime_executor.hpp"
+#include "canopen/reconnecting_bus.hpp"
 #include "canopen/service_driver.hpp"
 #include "cia402/robot_config.hpp"
 #include "config/data_files.hpp"
@@ -74,6 +78,9 @@ const char* env(const char* name) {
 class Listener {
  public:
   int read(double* out) {
+    // The bound runs from the call: reading the configuration, opening the bus
+    // and starting the thread count against it, not only the wait.
+    const auto deadline = std::chrono::steady_clock::now() + kFirstCallWait;
     std::unique_lock lock(mutex_);
     if (!configured_) {
       configure();
@@ -89,9 +96,9 @@ class Listener {
       last_attempt_ = now;
       if (!start_locked())
         return GETABSPOS_BUS_DOWN;
-      ready_.wait_for(lock, kFirstCallWait, [this] { return all_seen() || bus_down_; });
+      ready_.wait_until(lock, deadline, [this] { return all_seen() || bus_down_; });
     }
-    if (bus_down_)
+    if (bus_down_ || link_away_)
       return GETABSPOS_BUS_DOWN;
     const canopen::TimePoint now = executor_->now();
     int status = GETABSPOS_OK;
@@ -153,9 +160,11 @@ class Listener {
   bool start_locked() {
     try {
       executor_ = std::make_unique<canopen::RealTimeExecutor>();
-      bus_ = canopen::open_bus(canopen::BusUri::parse(bus_uri_));
       auto logger =
           std::make_shared<spdlog::logger>("getabspos");  // no sinks: the host owns the console
+      // An ipc: hub that restarts is reconnected to (50 ms doubling to 2 s);
+      // calls meanwhile return GETABSPOS_BUS_DOWN at once.
+      bus_ = canopen::open_reconnecting(canopen::BusUri::parse(bus_uri_), logger);
       driver_ = std::make_unique<canopen::ServiceDriver>(*executor_, *bus_, logger);
       image_ = std::make_unique<master::ProcessImage>(nodes_, master::ImageOptions{}, logger);
       lost_after_ = image_->lost_after();
@@ -174,6 +183,7 @@ class Listener {
       a.last.reset();
     }
     bus_down_ = false;
+    link_away_ = false;
     running_ = true;
     schedule_bus_check();
     thread_ = std::thread([this] {
@@ -188,10 +198,15 @@ class Listener {
     return true;
   }
 
-  // A bus gone for good (the ipc: hub hung up, the interface was removed)
-  // shows in Bus::link_state(); look at it every 100 ms.
+  // A bus gone for good (the interface was removed) shows in
+  // Bus::link_state(); so does one being reconnected to (Down: the ipc: hub
+  // went away); look at it every 100 ms.
   void schedule_bus_check() {
     executor_->schedule_after(100ms, [this] {
+      {
+        const std::lock_guard lock(mutex_);
+        link_away_ = bus_->link_state() != canopen::LinkState::Up;
+      }
       if (bus_->link_state() == canopen::LinkState::Disconnected) {
         {
           const std::lock_guard lock(mutex_);
@@ -255,6 +270,7 @@ class Listener {
   std::array<AxisSnapshot, kAxes> axes_{};
   bool running_ = false;
   bool bus_down_ = false;
+  bool link_away_ = false;  // the bus is being reconnected to (ReconnectingBus)
   std::optional<std::chrono::steady_clock::time_point> last_attempt_;
   canopen::Duration lost_after_{std::chrono::milliseconds(300)};
   std::unique_ptr<canopen::RealTimeExecutor> executor_;

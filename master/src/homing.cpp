@@ -287,11 +287,17 @@ void Master::HomingRun::ended(WatchEnd end) {
                            "remove the cause, then home again (the master resets the fault first)");
   }
   if (!state || *state != DriveState::OperationEnabled) {
+    // The drive's own reason, if it sent one: EMCY 0x8130 when it lost the
+    // master's heartbeat and its 0x6007 stopped it.
+    std::string emcy;
+    if (const auto& e = m_.node_state(node).last_emcy; e && !e->is_reset())
+      emcy = fmt::format("; last EMCY: {}", m_.emcy_.describe(*e));
     return fail(
         Failure{FailureKind::HomingInterrupted, node,
-                fmt::format("{}: left Operation enabled during homing: {} (statusword 0x{:04X})",
-                            who, state ? cia402::to_string(*state) : "no valid state", sw),
-                "check for a quick stop or a disable from another master, then home again"});
+                fmt::format("{}: left Operation enabled during homing: {} (statusword 0x{:04X}){}",
+                            who, state ? cia402::to_string(*state) : "no valid state", sw, emcy),
+                "check for a quick stop or a disable from another master, or the drive's 0x6007 "
+                "reaction to a lost connection (EMCY 0x8130), then home again"});
   }
   if (cia402::has(sw, Statusword::HomingError)) {
     return fail_with_fault(
@@ -437,7 +443,7 @@ void Master::HomingRun::fail_with_fault(FailureKind kind, std::string message, s
 }
 
 void Master::HomingRun::fail(Failure failure) {
-  report_.failure = std::move(failure);
+  report_.failure = m_.bus_judged(std::move(failure), started_);
   // Once bit 4 may be set (error, time-out, halt), let it fall so that the
   // procedure is interrupted (the drive stops with 0x609A) and the next
   // homing gets a clean rising edge; only while the drive is still enabled.

@@ -43,6 +43,8 @@ std::string_view to_string(FailureKind kind) {
       return "halted";
     case FailureKind::BadArgument:
       return "bad argument";
+    case FailureKind::DuplicateNode:
+      return "duplicate node-ID";
   }
   return "unknown";
 }

@@ -1,7 +1,9 @@
 #include "master/master.hpp"
 
 #include <algorithm>
+#include <set>
 #include <stdexcept>
+#include <utility>
 
 #include "cia402/objects.hpp"
 #include "master/drive_errors.hpp"
@@ -27,7 +29,75 @@ std::vector<std::uint8_t> configured_nodes(const cia402::RobotSettings& robot) {
   return nodes;
 }
 
+// The node-ID the master's heartbeat carries: the option's, else the highest
+// that no configured axis uses; 0 (none) without a heartbeat or a free ID.
+std::uint8_t heartbeat_node_of(const cia402::RobotSettings& robot, const MasterOptions& options) {
+  if (options.master_heartbeat_ms == 0)
+    return 0;
+  if (options.node_id) {
+    if (!canopen::is_valid_node_id(*options.node_id) ||
+        robot.axis_by_node(*options.node_id) != nullptr) {
+      throw std::invalid_argument(
+          fmt::format("MasterOptions::node_id {}: give a node-ID 1..127 that no axis of {} uses",
+                      *options.node_id, robot.source));
+    }
+    return *options.node_id;
+  }
+  for (unsigned n = 127; n >= 1; --n) {
+    if (robot.axis_by_node(static_cast<std::uint8_t>(n)) == nullptr)
+      return static_cast<std::uint8_t>(n);
+  }
+  return 0;
+}
+
 }  // namespace
+
+// Heartbeats of each configured node counted in windows of kWindow producer
+// periods (the drive's 0x1017, MasterOptions::heartbeat_producer_ms), by the
+// time they are received: one producer gives kWindow per window (a receiver
+// that stalls moves some into a later window, it cannot make more); two
+// producers of one node-ID give twice as many. kTwoProducers or more in one
+// window are two devices.
+class Master::HeartbeatRate final : public canopen::Service {
+ public:
+  static constexpr int kWindow = 10;
+  static constexpr int kTwoProducers = 18;
+
+  explicit HeartbeatRate(Master& m) : m_(m) {}
+
+  void on_frame(const canopen::Frame& f, canopen::TimePoint now, canopen::FrameSink&) override {
+    // A heartbeat: 0x700 + node-ID, one byte, not 0 (0 is the boot-up), CiA 301 §7.2.8.3.2.
+    if (f.is_extended() || f.is_remote() || f.len != 1 || f.data[0] == 0 || f.id < 0x701 ||
+        f.id > 0x77F)
+      return;
+    const auto node = static_cast<std::uint8_t>(f.id - 0x700);
+    const auto period = std::chrono::milliseconds(m_.options_.heartbeat_producer_ms);
+    if (period.count() == 0 || m_.axis(node) == nullptr)
+      return;
+    Window& w = windows_[node];
+    if (!w.start || now - *w.start >= kWindow * period) {
+      w.start = now;
+      w.count = 0;
+    }
+    if (++w.count == kTwoProducers) {
+      m_.duplicate_heartbeats(
+          node,
+          fmt::format(
+              "heartbeats of two producers: {} in {}, one producer of 0x1017 = {} ms sends {}",
+              w.count, seconds_text(now - *w.start), period.count(), kWindow));
+    }
+  }
+  void on_time(canopen::TimePoint, canopen::FrameSink&) override {}
+  std::optional<canopen::TimePoint> next_deadline() const override { return std::nullopt; }
+
+ private:
+  struct Window {
+    std::optional<canopen::TimePoint> start;
+    int count = 0;
+  };
+  Master& m_;
+  std::map<std::uint8_t, Window> windows_;
+};
 
 std::map<std::uint8_t, canopen::od::Identity> expected_identities(
     const cia402::RobotSettings& robot) {
@@ -61,8 +131,17 @@ Master::Master(canopen::Executor& executor, canopen::Bus& bus, cia402::RobotSett
       heartbeat_(static_cast<std::uint8_t>(
                      std::min<std::size_t>(127, std::max<std::size_t>(1, robot_.axes.size()))),
                  logger_),
+      heartbeat_node_(heartbeat_node_of(robot_, options_)),
+      own_heartbeat_(heartbeat_node_, 0, logger_),
       emcy_(logger_) {
   const auto nodes = configured_nodes(robot_);
+  if (heartbeat_node_ != 0 &&
+      options_.drive_heartbeat_consumer_ms <= options_.master_heartbeat_ms) {
+    throw std::invalid_argument(fmt::format(
+        "MasterOptions: the drives' consumer time {} ms must be longer than the master's heartbeat "
+        "period {} ms (CiA 301 §7.2.8.3.2.2); 3 periods are usual",
+        options_.drive_heartbeat_consumer_ms, options_.master_heartbeat_ms));
+  }
   image_ = std::make_unique<ProcessImage>(nodes, options_.image, logger_);
   emcy_.set_code_namer(drive_error_namer());
   emcy_.set_active(true);
@@ -86,6 +165,10 @@ Master::Master(canopen::Executor& executor, canopen::Bus& bus, cia402::RobotSett
   heartbeat_.on_event([this](const canopen::HeartbeatEvent& e) {
     switch (e.kind) {
       case canopen::HeartbeatEventKind::Timeout: {
+        if (bus_was_away()) {
+          logger_->warn("{}: no heartbeat while the bus was away: not lost", axis_label(e.node));
+          break;
+        }
         // Heartbeats lost on a lossy bus while the TPDOs still come: the node
         // is alive (a silent node loses its TPDOs first, at lost_after()).
         const DriveImage* d = image_->drive(e.node);
@@ -113,7 +196,9 @@ Master::Master(canopen::Executor& executor, canopen::Bus& bus, cia402::RobotSett
   });
   image_->on_update([this](const ImageUpdate& u) { on_image_update(u); });
   image_->on_lost([this](const NodeLostEvent& e) {
-    if (e.lost) {
+    if (e.lost && bus_was_away()) {
+      logger_->warn("{}: no TPDO{} while the bus was away: not lost", axis_label(e.node), e.tpdo);
+    } else if (e.lost) {
       logger_->error("{}: no TPDO{} for {} (event timer x {}): node lost", axis_label(e.node),
                      e.tpdo, seconds_text(image_->lost_after()), options_.image.lost_factor);
       end_watches(e.node, WatchEnd::Lost);
@@ -121,12 +206,16 @@ Master::Master(canopen::Executor& executor, canopen::Bus& bus, cia402::RobotSett
       logger_->info("{}: TPDOs back", axis_label(e.node));
     }
   });
+  heartbeat_rate_ = std::make_unique<HeartbeatRate>(*this);
   driver_.add(nmt_);
   driver_.add(heartbeat_);
+  driver_.add(*heartbeat_rate_);
+  driver_.add(own_heartbeat_);
   driver_.add(emcy_);
   image_->add_to(driver_);
   for (const auto n : nodes)
     (void)sdo(n);
+  watch_link();
 }
 
 Master::~Master() {
@@ -153,6 +242,8 @@ Master::~Master() {
     driver_.remove(*s->sdo);
   driver_.remove(nmt_);
   driver_.remove(heartbeat_);
+  driver_.remove(*heartbeat_rate_);
+  driver_.remove(own_heartbeat_);
   driver_.remove(emcy_);
 }
 
@@ -190,7 +281,94 @@ canopen::SdoClient& Master::sdo(std::uint8_t node) {
   return *s.sdo;
 }
 
+std::string Master::duplicate_evidence(std::uint8_t node) {
+  NodeState& st = node_state(node);
+  if (!st.duplicate.empty())
+    return st.duplicate;
+  if (st.sdo) {
+    const auto extra = st.sdo->counters().unrequested_responses;
+    if (extra > 0) {
+      return fmt::format("{} SDO answer{} more than the requests sent: two answers to one request",
+                         extra, extra == 1 ? "" : "s");
+    }
+  }
+  return {};
+}
+
+void Master::duplicate_heartbeats(std::uint8_t node, std::string evidence) {
+  NodeState& st = node_state(node);
+  if (st.duplicate.empty()) {
+    st.duplicate = std::move(evidence);
+    logger_->error("{}: two devices answer as node-ID {} ({})", axis_label(node), node,
+                   st.duplicate);
+  }
+  auto runs = bring_ups_;
+  for (auto& run : runs)
+    run->on_duplicate(node, st.duplicate);
+  end_watches(node, WatchEnd::Lost);  // judged as DuplicateNode (bus_judged)
+}
+
+Failure Master::duplicate_failure(std::uint8_t node, const std::string& evidence) const {
+  return Failure{
+      FailureKind::DuplicateNode, node,
+      fmt::format("{}: two devices answer as node-ID {} ({})", axis_label(node), node, evidence),
+      fmt::format("give each device on the bus {} its own node-ID (the drive's node-ID setting, "
+                  "or LSS), then bring the network up again; `ds402-master scan` lists the "
+                  "node-IDs that answer",
+                  bus_.interface_name())};
+}
+
+Failure Master::bus_judged(Failure failure, canopen::TimePoint since) const {
+  // Whatever went wrong with a node that two devices answer as: that first.
+  if (failure && failure.kind != FailureKind::DuplicateNode && failure.node != 0) {
+    if (const auto it = nodes_.find(failure.node);
+        it != nodes_.end() && !it->second->duplicate.empty())
+      return duplicate_failure(failure.node, it->second->duplicate);
+  }
+  const canopen::LinkState link = bus_.link_state();
+  const bool away_now = link != canopen::LinkState::Up || !link_up_;
+  const bool was_away = link_back_at_ && *link_back_at_ >= since;
+  if (!failure || (!away_now && !was_away) || failure.kind == FailureKind::BusError ||
+      failure.kind == FailureKind::BadArgument || failure.kind == FailureKind::DuplicateNode) {
+    return failure;
+  }
+  Failure f;
+  f.kind = FailureKind::BusError;
+  f.node = failure.node;
+  if (away_now) {
+    const std::string why =
+        bus_.error() ? bus_.error().message() : std::string(canopen::to_string(link));
+    f.message = fmt::format("the bus went away ({} is {}: {}), so: {}", bus_.interface_name(),
+                            canopen::to_string(link), why, failure.message);
+  } else {
+    f.message = fmt::format(
+        "the bus went away for {} and came back; then: {} (a drive reacts to the lost connection "
+        "per its 0x6007 abort connection option code)",
+        seconds_text(last_outage_), failure.message);
+  }
+  f.hint = fmt::format(
+      "the drives were not lost, the master's connection to the bus {} was: bring the bus back "
+      "(the ipc: hub: `ds402-can hub` or the drive emulator; a SocketCAN interface: ip link set "
+      "up), then run the command again",
+      bus_.interface_name());
+  return f;
+}
+
 Failure Master::sdo_failure(const canopen::SdoResult& result, std::string_view what) const {
+  // A transfer that broke off because a second server answered too.
+  if (const auto it = nodes_.find(result.node); it != nodes_.end()) {
+    const NodeState& st = *it->second;
+    const auto extra = st.sdo ? st.sdo->counters().unrequested_responses : 0;
+    if (!st.duplicate.empty() || extra > 0) {
+      return duplicate_failure(
+          result.node,
+          !st.duplicate.empty()
+              ? st.duplicate
+              : fmt::format("{} SDO answer{} more than the requests sent: two answers to "
+                            "one request; {} failed",
+                            extra, extra == 1 ? "" : "s", what));
+    }
+  }
   Failure f;
   f.node = result.node;
   const std::string where = fmt::format("{}: {}", axis_label(result.node), what);
@@ -211,7 +389,7 @@ Failure Master::sdo_failure(const canopen::SdoResult& result, std::string_view w
           "(`ds402-master scan` lists the nodes that answer)",
           result.node, result.node, bus_.interface_name());
     }
-    return f;
+    return bus_judged(std::move(f), executor_.now());
   }
   f.kind = FailureKind::SdoFailed;
   f.message = fmt::format("{}: {}", where, result.error.message());
@@ -574,6 +752,115 @@ void Master::listen() {
   driver_.poke();
 }
 
+void Master::watch_link() {
+  const bool up = bus_.link_state() == canopen::LinkState::Up;
+  const canopen::TimePoint now = executor_.now();
+  if (link_up_ && !up) {
+    link_lost_at_ = now;
+    link_given_up_ = false;
+    logger_->error("the bus went away ({}: {}); waiting up to {} for it to come back",
+                   bus_.interface_name(),
+                   bus_.error() ? bus_.error().message() : canopen::to_string(bus_.link_state()),
+                   seconds_text(options_.bus_away_limit));
+  } else if (!up && !link_given_up_ && now - link_lost_at_ >= options_.bus_away_limit) {
+    // Bounded: the operations waiting on the drives end now, each as a BusError (bus_judged()).
+    link_given_up_ = true;
+    logger_->error("the bus has been away for {}: ending the running operations",
+                   seconds_text(now - link_lost_at_));
+    std::set<std::uint8_t> waiting;
+    for (const auto& [id, w] : watches_)
+      waiting.insert(w->node);
+    for (const auto n : waiting)
+      end_watches(n, WatchEnd::Lost);
+  } else if (!link_up_ && up) {
+    last_outage_ = now - link_lost_at_;
+    link_back_at_ = now;
+    logger_->warn("the bus is back after {}; re-checking the drives", seconds_text(last_outage_));
+    after_outage();
+  }
+  link_up_ = up;
+  executor_.schedule_after(kLinkPoll, [this, alive = alive_] {
+    if (*alive)
+      watch_link();
+  });
+}
+
+bool Master::bus_was_away() const {
+  if (!link_up_ || bus_.link_state() != canopen::LinkState::Up)
+    return true;
+  return link_back_at_ && executor_.now() - *link_back_at_ < image_->lost_after() + kLinkPoll;
+}
+
+void Master::after_outage() {
+  // The drives lost the master's heartbeat too: CiA 301's error behaviour
+  // (0x1029, default Pre-operational) stopped their PDOs. Start them again;
+  // what their 0x6007 did to the motion the running operations see in the
+  // next TPDOs (a homing that was stopped fails, naming the outage).
+  for (const auto n : nmt_started_)
+    nmt_.start(n, driver_.sink());
+  driver_.poke();
+  const canopen::TimePoint back = executor_.now();
+  executor_.schedule_after(image_->lost_after() + kLinkPoll, [this, back, alive = alive_] {
+    if (!*alive || link_back_at_ != back)
+      return;
+    for (const auto n : nmt_started_) {
+      const DriveImage* d = image_->drive(n);
+      const auto last = d != nullptr ? d->last_update() : std::nullopt;
+      if (!last || *last < back) {
+        logger_->error("{}: no TPDO since the bus came back: node lost", axis_label(n));
+        end_watches(n, WatchEnd::Lost);
+      }
+    }
+  });
+}
+
+void Master::start_heartbeat() {
+  if (heartbeat_node_ == 0 || own_heartbeat_.producer_time() != 0)
+    return;
+  logger_->info(
+      "master heartbeat: node {} every {} ms (COB-ID 0x{:03X}); the drives consume it "
+      "with {} ms",
+      heartbeat_node_, options_.master_heartbeat_ms, 0x700 + heartbeat_node_,
+      options_.drive_heartbeat_consumer_ms);
+  (void)own_heartbeat_.set_producer_time(options_.master_heartbeat_ms, executor_.now());
+  own_heartbeat_.set_state(canopen::NmtState::Operational, executor_.now());
+  driver_.poke();
+}
+
+void Master::release(FailureDone done) {
+  struct Pending {
+    std::size_t open = 0;
+    Failure first;
+    FailureDone done;
+  };
+  auto p = std::make_shared<Pending>();
+  p->done = std::move(done);
+  const std::set<std::uint8_t> nodes = std::exchange(consuming_, {});
+  const auto stop_heartbeat = [this, p] {
+    (void)own_heartbeat_.set_producer_time(0, executor_.now());
+    driver_.poke();
+    p->done(p->first);
+  };
+  if (nodes.empty()) {
+    post(stop_heartbeat);
+    return;
+  }
+  p->open = nodes.size();
+  for (const auto n : nodes) {
+    write_value<std::uint32_t>(n, canopen::od::k1016_consumer_heartbeat_time, 1, 0,
+                               [this, p, n, stop_heartbeat](const Failure& f) {
+                                 if (f) {
+                                   logger_->warn("{}: the master's heartbeat is still consumed: {}",
+                                                 axis_label(n), f.text());
+                                   if (!p->first)
+                                     p->first = f;
+                                 }
+                                 if (--p->open == 0)
+                                   stop_heartbeat();
+                               });
+  }
+}
+
 std::optional<double> Master::position_deg(std::uint8_t node) const {
   const DriveImage* d = image_->drive(node);
   if (d == nullptr || !d->has_position())
@@ -682,12 +969,14 @@ void Master::scan(std::vector<std::uint8_t> nodes, canopen::Duration timeout,
   p->done = std::move(done);
   p->open = nodes.size();
   const canopen::SdoRequestOptions quick{.timeout = timeout};
-  const auto close = [p] {
+  const auto close = [this, p] {
     if (--p->open > 0)
       return;
     std::vector<ScanEntry> list;
-    for (auto& [n, e] : p->found)
+    for (auto& [n, e] : p->found) {
+      e.duplicate = duplicate_evidence(n);
       list.push_back(e);
+    }
     p->done(list);
   };
   for (const auto n : nodes) {

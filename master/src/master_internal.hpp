@@ -23,6 +23,9 @@ struct Master::NodeState {
   /// up again: HomingRun writes 0x607C only when its offset differs.
   std::optional<std::int32_t> home_offset;
   std::optional<canopen::EmcyMessage> last_emcy;
+  /// Why two devices answer as this node-ID (two boot-ups for one reset,
+  /// twice; heartbeats of two producers), in words; empty: none seen.
+  std::string duplicate;
 };
 
 struct Master::Watch {

@@ -22,11 +22,14 @@ class Master::BringUpRun : public std::enable_shared_from_this<BringUpRun> {
   BringUpRun(Master& master, std::vector<std::uint8_t> nodes, Done<BringUpReport> done);
   void start();
   void on_boot_up(std::uint8_t node);
+  /// Two devices answer as `node`: the bring-up fails (DuplicateNode).
+  void on_duplicate(std::uint8_t node, const std::string& evidence);
   void detach() { detached_ = true; }
 
  private:
-  enum class Phase : std::uint8_t { WaitBootUp, Configure, WaitPdo, Finished };
+  enum class Phase : std::uint8_t { WaitBootUp, Settle, Configure, WaitPdo, Finished };
   void boot_up_timeout();
+  void settled();
   void configure_all();
   std::vector<Step> configuration(std::uint8_t node, NodeBringUp& report);
   void check_tpdo(std::uint8_t node, std::uint8_t tpdo, NodeBringUp& report, FailureDone done);
@@ -39,6 +42,8 @@ class Master::BringUpRun : public std::enable_shared_from_this<BringUpRun> {
   BringUpReport report_;
   Phase phase_ = Phase::WaitBootUp;
   std::set<std::uint8_t> waiting_;
+  std::map<std::uint8_t, std::vector<canopen::TimePoint>> boot_ups_;  // since the node's last reset
+  std::set<std::uint8_t> confirming_;  // reset once more after two boot-ups
   canopen::TimerId boot_timer_ = 0;
   canopen::TimePoint started_{};
   std::size_t open_ = 0;

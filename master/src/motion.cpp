@@ -310,7 +310,7 @@ canopen::Duration Master::MoveRun::remaining() const {
 void Master::MoveRun::fail(Failure failure) {
   if (ended_)
     return;
-  report_.failure = std::move(failure);
+  report_.failure = m_.bus_judged(std::move(failure), started_);
   m_.logger_->error("move failed: {}", report_.failure.text());
   if (edge_at_ != canopen::TimePoint{}) {
     for (const auto& a : axes_) {

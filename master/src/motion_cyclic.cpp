@@ -334,7 +334,7 @@ void Master::CyclicMoveRun::stop_sync() {
 void Master::CyclicMoveRun::fail(Failure failure) {
   if (ended_)
     return;
-  report_.failure = std::move(failure);
+  report_.failure = m_.bus_judged(std::move(failure), started_);
   m_.logger_->error("cyclic move failed: {}", report_.failure.text());
   auto self = shared_from_this();
   m_.post([self] { self->stop_sync(); });  // not from inside the producer's own callback

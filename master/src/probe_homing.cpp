@@ -669,7 +669,7 @@ void Master::ProbeHomingRun::fail(Failure failure) {
   // The drive keeps its profile velocity until told otherwise: stop it.
   if (phase_ == Phase::Search || phase_ == Phase::Approach || phase_ == Phase::Index)
     m_.write_controlword(request_.node, kHalt, [](const Failure&) {});
-  report_.failure = std::move(failure);
+  report_.failure = m_.bus_judged(std::move(failure), started_);
   finish();
 }
 

@@ -1,5 +1,7 @@
 #include "context.hpp"
 
+#include "canopen/reconnecting_bus.hpp"
+
 #include <signal.h>
 
 #include <cstdio>
@@ -77,6 +79,8 @@ int exit_code_of(master::FailureKind kind, bool homing) {
       return kExitMissingNode;
     case FailureKind::BadArgument:
       return kExitBadArguments;
+    case FailureKind::DuplicateNode:
+      return kExitDeviceError;
     case FailureKind::HomingError:
     case FailureKind::HomingTimeout:
     case FailureKind::HomingInterrupted:
@@ -127,13 +131,36 @@ kinematics::Robot load_kinematics(const Context& c) {
 
 Session::Session(const Context& c) {
   const auto uri = canopen::BusUri::parse(c.bus_uri);
-  bus = canopen::open_bus(uri);
+  bus = canopen::open_reconnecting(uri, c.logger);  // an ipc: hub that restarts is reconnected to
   master::MasterOptions options;
   options.expected_identity = master::expected_identities(c.robot);  // 0x1018 keys of the axes
+  // This program runs without real-time priority, on machines it shares: a
+  // stall of a few hundred ms must not read as a dead master, so the drives
+  // wait 10 heartbeat periods, not the library's 3.
+  options.drive_heartbeat_consumer_ms = 1000;
   master = std::make_unique<master::Master>(executor, *bus, c.robot, options, c.logger);
   g_executor.store(&executor);
 }
 
-Session::~Session() { g_executor.store(nullptr); }
+// A command that ends on purpose hands the drives back (Master::release: they
+// stop consuming the master's heartbeat); one ended by a signal, or a killed
+// process, leaves them to their 0x6007 reaction.
+Session::~Session() {
+  if (!g_interrupted.load()) {
+    try {
+      bool released = false;
+      master->release([&](const master::Failure&) {
+        released = true;
+        executor.stop();
+      });
+      const auto deadline = executor.now() + std::chrono::seconds(1);
+      while (!released && !g_interrupted.load() && executor.now() < deadline)
+        executor.run_for(deadline - executor.now());
+    } catch (const std::exception& e) {
+      print_error(fmt::format("while handing the drives back: {}", e.what()));
+    }
+  }
+  g_executor.store(nullptr);
+}
 
 }  // namespace ds402_master

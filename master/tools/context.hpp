@@ -6,7 +6,7 @@
 //
 // Exit codes (README "The programs"): 0 success, 2 bad arguments or
 // configuration, 3 bus error, 4 missing node, 5 homing failed, 6 device error
-// (SDO abort, wrong device, state not reached), 130 interrupted.
+// (SDO abort, wrong device, state not reached, two devices on one node-ID), 130 interrupted.
 
 #include <spdlog/logger.h>
 

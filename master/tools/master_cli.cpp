@@ -36,7 +36,7 @@ int run(int argc, char** argv) {
   app.footer(fmt::format(
       "Bus URIs:\n{}\n\nExit codes: 0 success, 2 bad arguments or configuration, 3 bus error, "
       "4 missing node, 5 homing failed, 6 device error (SDO abort, wrong device, state not "
-      "reached), 130 interrupted.",
+      "reached, two devices on one node-ID), 130 interrupted.",
       canopen::bus_uri_forms()));
   app.require_subcommand(1);
   Context c;

@@ -14,6 +14,7 @@ ds402_test(NAME test_canopen LABEL canopen
     test_ipc.cpp
     test_ipc_access.cpp
     test_ipc_send_batch.cpp
+    test_reconnecting_bus.cpp
     test_socketcan_errors.cpp
     test_sim_bus.cpp
     test_shared_bus.cpp

@@ -622,3 +622,49 @@ TEST_CASE("SDO client retries: more than the maximum is refused", "[sdo][retry]"
                     Catch::Contains("101 retries"));
   CHECK_NOTHROW(SdoClient(5, test_support::null_logger(), SdoClientConfig{.retries = 100}));
 }
+
+// ---- answers no request asked for (two servers on one node-ID) -----------------
+
+TEST_CASE("SDO client: a second answer to one request is counted as unrequested, a late answer after a retry is not",
+          "[sdo][duplicate]") {
+  SECTION("two servers answer each request: one unrequested answer per request") {
+    Client c;
+    const Bytes answer{0x4B, 0x41, 0x60, 0x00, 0x37, 0x02, 0, 0};
+    c.client.upload(c.now, c.out, 0x6041, 0, c.record());
+    c.sent();
+    c.reply(answer);  // the first server: the request completes
+    CHECK(c.client.counters().unrequested_responses == 0);
+    c.reply(answer);  // the second server, to the same request
+    CHECK(c.client.counters().unrequested_responses == 1);
+    // While the next request runs, the second server's answer to it is one too many as well.
+    c.client.upload(c.now, c.out, 0x6041, 0, c.record());
+    c.sent();
+    c.reply(answer);
+    c.reply(answer);
+    CHECK(c.client.counters().unrequested_responses == 2);
+    CHECK(c.results.size() == 2);
+  }
+  SECTION("one server, its answer late after a time-out and the retry: every answer was asked for") {
+    SdoClient client(5, test_support::null_logger(), SdoClientConfig{.timeout = 100ms, .retries = 1});
+    FrameQueue out;
+    std::vector<SdoResult> results;
+    client.upload(TimePoint{}, out, 0x6041, 0, [&](const SdoResult& r) { results.push_back(r); });
+    client.on_time(TimePoint{} + 100ms, out);  // abort, initiate again
+    const Frame answer = Frame::make(0x585, Bytes{0x4B, 0x41, 0x60, 0x00, 0x37, 0x02, 0, 0});
+    client.on_frame(answer, TimePoint{} + 110ms, out);  // the first attempt's, late: completes the request
+    client.on_frame(answer, TimePoint{} + 111ms, out);  // the retry's
+    REQUIRE(results.size() == 1);
+    CHECK(results[0]);
+    CHECK(client.counters().unrequested_responses == 0);
+  }
+  SECTION("block transfers: the server's segments and acknowledgements are not answers to count") {
+    Link link;
+    const Bytes big = pattern(889, 2);
+    REQUIRE(link.download(0x2011, big, {.block = true}));
+    Bytes got;
+    const SdoResult r = link.upload(0x2011, {.block = true}, got);
+    REQUIRE(r);
+    CHECK(got == big);
+    CHECK(link.client.counters().unrequested_responses == 0);
+  }
+}

@@ -40,6 +40,26 @@ set_tests_properties("e2e: ds402-master home-all against ds402-drive-emulator ov
   LABELS e2e
   TIMEOUT 300)
 
+# The master's connection to the drives: SIGKILL of ds402-master during
+# home-all stops every drive (heartbeat consumer, 0x6007); a master that ends
+# on purpose leaves them enabled; two emulators serving node 1 give exit 6.
+add_test(NAME "e2e: a killed master stops the drives, two devices on node-ID 1 are named"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/connection_loss.sh $<TARGET_FILE:ds402-master>
+    $<TARGET_FILE:ds402-drive-emulator> ${PROJECT_SOURCE_DIR}/examples/robot.toml)
+set_tests_properties("e2e: a killed master stops the drives, two devices on node-ID 1 are named" PROPERTIES
+  LABELS e2e
+  TIMEOUT 180)
+
+# The ipc: hub restarted (ds402-can hub) while all five drives home: the
+# emulator and ds402-master reconnect; home-all completes with 0x6007 = 0 and
+# fails with exit 3 naming the outage with the default quick stop.
+add_test(NAME "e2e: the ipc: hub restarts during home-all, emulator and master reconnect"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/hub_restart.sh $<TARGET_FILE:ds402-master>
+    $<TARGET_FILE:ds402-drive-emulator> $<TARGET_FILE:ds402-can> ${PROJECT_SOURCE_DIR}/examples/robot.toml)
+set_tests_properties("e2e: the ipc: hub restarts during home-all, emulator and master reconnect" PROPERTIES
+  LABELS e2e
+  TIMEOUT 240)
+
 # The tools CAN engineers already use, on a machine without vcan. Each needs
 # Debian's python3-can (cmake/install-deps.sh); without it CTest reports skipped.
 find_program(DS402_DEBIAN_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)

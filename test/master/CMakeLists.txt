@@ -7,6 +7,7 @@ ds402_test(NAME test_master LABEL master
     test_homing_plan.cpp
     test_master.cpp
     test_faults.cpp
+    test_connection_loss.cpp
     test_probe_homing.cpp
     test_progress_display.cpp
     test_sdo_value.cpp

@@ -5,6 +5,7 @@
 
 #include <catch2/catch.hpp>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -25,15 +26,33 @@ inline emulator::RobotSetup paper_setup() {
   return emulator::load_robot_setup(DS402_EXAMPLE_ROBOT_TOML);
 }
 
-/// A Bus that forwards to another and keeps what was sent through it.
+/// A Bus that forwards to another and keeps what was sent through it (unless
+/// `keep` is false); `cut` takes the link away, as a hub that went away.
 class RecordingBus final : public canopen::Bus {
  public:
-  explicit RecordingBus(std::unique_ptr<canopen::Bus> inner) : inner_(std::move(inner)) {}
+  explicit RecordingBus(std::unique_ptr<canopen::Bus> inner, bool keep = true)
+      : inner_(std::move(inner)), keep_(keep) {}
   std::error_code send(const canopen::Frame& frame) override {
-    sent.push_back(frame);
+    if (cut)
+      return make_error_code(canopen::BusErrc::Disconnected);
+    if (keep_)
+      sent.push_back(frame);
     return inner_->send(frame);
   }
-  std::optional<canopen::RxFrame> receive() override { return inner_->receive(); }
+  std::optional<canopen::RxFrame> receive() override {
+    if (cut) {
+      while (inner_->receive()) {
+      }  // what arrives at a link that is gone is lost
+      return std::nullopt;
+    }
+    return inner_->receive();
+  }
+  canopen::LinkState link_state() const noexcept override {
+    return cut ? canopen::LinkState::Disconnected : canopen::LinkState::Up;
+  }
+  std::error_code error() const noexcept override {
+    return cut ? make_error_code(canopen::BusErrc::Disconnected) : std::error_code{};
+  }
   int fd() const noexcept override { return inner_->fd(); }
   void set_ready_handler(std::function<void()> handler) override {
     inner_->set_ready_handler(std::move(handler));
@@ -58,9 +77,12 @@ class RecordingBus final : public canopen::Bus {
     return n;
   }
   std::vector<canopen::Frame> sent;
+  /// No frame goes out or comes in; link_state() is Disconnected (an ipc: hub that hung up).
+  bool cut = false;
 
  private:
   std::unique_ptr<canopen::Bus> inner_;
+  bool keep_ = true;
 };
 
 struct RigOptions {
@@ -81,7 +103,11 @@ struct Rig {
       options.tweak_drives(setup);
     robot = std::make_unique<emulator::EmulatedRobot>(
         setup, options.emulated, executor,
-        [this](std::uint8_t node) { return bus.attach(fmt::format("node{}", node)); },
+        [this](std::uint8_t node) {
+          auto b = std::make_unique<RecordingBus>(bus.attach(fmt::format("node{}", node)), false);
+          drive_buses[node] = b.get();
+          return b;
+        },
         test_support::null_logger());
     robot->power_on();
     auto recorder = std::make_unique<RecordingBus>(bus.attach("master"));
@@ -132,6 +158,8 @@ struct Rig {
   emulator::RobotSetup setup;
   std::unique_ptr<emulator::EmulatedRobot> robot;
   RecordingBus* recording = nullptr;
+  std::map<std::uint8_t, RecordingBus*>
+      drive_buses;  ///< each drive's endpoint (cut to take its bus away)
   std::unique_ptr<canopen::Bus> master_bus;
   std::shared_ptr<spdlog::logger> logger;
   std::shared_ptr<test_support::CapturingSink> sink;

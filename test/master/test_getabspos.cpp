@@ -19,6 +19,7 @@
 #include "canopen/bus_uri.hpp"
 #include "canopen/ipc_hub.hpp"
 #include "canopen/realtime_executor.hpp"
+#include "canopen/reconnecting_bus.hpp"
 #include "emulator/emulated_robot.hpp"
 #include "emulator/physics_config.hpp"
 #include "getabspos.h"
@@ -35,9 +36,8 @@ class IpcRobot {
   explicit IpcRobot(const std::string& uri_text)
       : setup_(emulator::load_robot_setup(DS402_EXAMPLE_ROBOT_TOML)) {
     const auto uri = canopen::BusUri::parse(uri_text);
-    hub_ = std::make_unique<canopen::IpcHub>(canopen::IpcHub::Options{.socket_path = uri.ipc_path},
-                                             test_support::null_logger());
-    hub_->start();
+    hub_path_ = uri.ipc_path;
+    start_hub();
     std::promise<void> ready;
     auto made = ready.get_future();
     thread_ = std::thread([this, uri, &ready] {
@@ -45,10 +45,12 @@ class IpcRobot {
       options.time_scale = 20.0;  // homing takes seconds of physics time
       robot_ = std::make_unique<emulator::EmulatedRobot>(
           setup_, std::vector<std::uint8_t>{1, 2, 3, 4, 5}, executor_,
-          [&uri](std::uint8_t) { return canopen::open_bus(uri); }, test_support::null_logger(),
-          options);
+          [&uri](std::uint8_t) {
+            return canopen::open_reconnecting(uri, test_support::null_logger());
+          },
+          test_support::null_logger(), options);
       robot_->power_on();
-      master_bus_ = canopen::open_bus(uri);
+      master_bus_ = canopen::open_reconnecting(uri, test_support::null_logger());
       master_ =
           std::make_unique<master::Master>(executor_, *master_bus_, setup_.settings,
                                            master::MasterOptions{}, test_support::null_logger());
@@ -89,12 +91,21 @@ class IpcRobot {
     return future.get();
   }
 
+  /// The hub's process ends / a new one serves the same path.
+  void stop_hub() { hub_.reset(); }
+  void start_hub() {
+    hub_ = std::make_unique<canopen::IpcHub>(canopen::IpcHub::Options{.socket_path = hub_path_},
+                                             test_support::null_logger());
+    hub_->start();
+  }
+
   emulator::EmulatedRobot& robot() { return *robot_; }
   master::Master& master() { return *master_; }
   const emulator::RobotSetup& setup() const { return setup_; }
 
  private:
   emulator::RobotSetup setup_;
+  std::string hub_path_;
   std::unique_ptr<canopen::IpcHub> hub_;
   canopen::RealTimeExecutor executor_;
   std::unique_ptr<emulator::EmulatedRobot> robot_;
@@ -128,8 +139,10 @@ Positions call(CncGetAbsolutePositionType get) {
 
 }  // namespace
 
-TEST_CASE("GetAbsolutePosition: dlopen'ed, passive on the TPDOs: not homed, homed, node lost",
-          "[master][e2e]") {
+TEST_CASE(
+    "GetAbsolutePosition: dlopen'ed, passive on the TPDOs: not homed, homed, hub restart, node "
+    "lost",
+    "[master][e2e]") {
   char dir_template[] = "/tmp/ds402-getabspos-XXXXXX";
   REQUIRE(mkdtemp(dir_template) != nullptr);
   const std::string dir = dir_template;
@@ -211,6 +224,30 @@ TEST_CASE("GetAbsolutePosition: dlopen'ed, passive on the TPDOs: not homed, home
     CHECK(p.v[i] == expected[i]);
     CHECK(std::abs(p.v[i]) < 3.6);
   }
+
+  // The hub restarts: while it is away the calls say BUS_DOWN; the library,
+  // the drives and the master reconnect (50 ms doubling to 2 s), and the
+  // calls answer again with what the drives hold (homed: bit 15 survives the
+  // drives' quick stop on the lost bus, 0x6007 = 3).
+  world.stop_hub();
+  const auto down_deadline = std::chrono::steady_clock::now() + 5s;
+  do {
+    std::this_thread::yield();
+    p = call(get);
+  } while (p.status != GETABSPOS_BUS_DOWN && std::chrono::steady_clock::now() < down_deadline);
+  CHECK(p.status == GETABSPOS_BUS_DOWN);
+  world.start_hub();
+  const auto back_deadline = std::chrono::steady_clock::now() + 10s;
+  do {
+    std::this_thread::yield();
+    p = call(get);
+    expected = drive_degrees();
+  } while (
+      (p.status != GETABSPOS_OK || !std::equal(expected.begin(), expected.end(), p.v.begin())) &&
+      std::chrono::steady_clock::now() < back_deadline);
+  CHECK(p.status == GETABSPOS_OK);
+  for (std::size_t i = 0; i < 5; ++i)
+    CHECK(p.v[i] == expected[i]);
 
   // Node 3 stops sending (NMT stop): after 3 event timers it is lost.
   world.call([&] {

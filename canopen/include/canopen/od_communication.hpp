@@ -24,6 +24,8 @@ inline constexpr std::uint16_t k1005_cob_id_sync = 0x1005;
 inline constexpr std::uint16_t k1008_manufacturer_device_name = 0x1008;
 inline constexpr std::uint16_t k1009_manufacturer_hardware_version = 0x1009;
 inline constexpr std::uint16_t k100A_manufacturer_software_version = 0x100A;
+inline constexpr std::uint16_t k100C_guard_time = 0x100C;        ///< UNSIGNED16, ms (CiA 301 §7.5.2.10)
+inline constexpr std::uint16_t k100D_life_time_factor = 0x100D;  ///< UNSIGNED8 (CiA 301 §7.5.2.11)
 inline constexpr std::uint16_t k1010_store_parameters = 0x1010;
 inline constexpr std::uint16_t k1011_restore_default_parameters = 0x1011;
 inline constexpr std::uint16_t k1014_cob_id_emcy = 0x1014;
@@ -79,6 +81,10 @@ struct CommunicationConfig {
   std::uint8_t error_history_length = 8;      ///< 0x1003 sub-indices 1..n (1..254)
   std::uint8_t consumer_heartbeat_count = 4;  ///< 0x1016 sub-indices 1..n (1..127)
   std::uint16_t producer_heartbeat_time_ms = 0;  ///< 0x1017 default
+  /// Add 0x100C guard time and 0x100D life time factor (both 0: no life
+  /// guarding until a master writes them): the node guarding a master may
+  /// use instead of heartbeat (LocalNode wires them, life_guarding.hpp).
+  bool life_guarding_objects = false;
   std::uint8_t rpdo_count = 4;       ///< 0x1400.. / 0x1600.. (0..4; the pre-defined connection set has 4)
   std::uint8_t tpdo_count = 4;       ///< 0x1800.. / 0x1A00..
   /// Bit n set: PDO n+1 starts valid (COB-ID bit 31 clear) at its pre-defined COB-ID.
@@ -93,7 +99,7 @@ struct CommunicationConfig {
   std::function<SdoAbort(std::uint8_t sub)> restore_defaults;
 };
 
-/// Adds 0x1000, 0x1001, 0x1003, 0x1005, 0x1008, 0x1009, 0x100A, 0x1010, 0x1011,
+/// Adds 0x1000, 0x1001, 0x1003, 0x1005, 0x1008, 0x1009, 0x100A, (0x100C, 0x100D), 0x1010, 0x1011,
 /// 0x1014, 0x1015, 0x1016, 0x1017, 0x1018, 0x1200, 0x1400.. 0x1600.., 0x1800..,
 /// 0x1A00.. with CiA 301 types, access, defaults (the pre-defined connection set
 /// of §7.3.5 for `node_id`) and these checks, each aborting as CiA 301 says:

@@ -191,6 +191,12 @@ class SdoClient final : public Service {
     std::uint64_t timeouts = 0;  ///< requests that failed by time-out (after their last attempt)
     std::uint64_t retries = 0;   ///< transfers issued again after a time-out
     std::uint64_t retransmit_requests = 0;  ///< block acks that asked for a resend (both directions)
+    /// Frames of the server's COB-ID that answered no request: outside block
+    /// transfers each request but an abort gets exactly one answer (CiA 301
+    /// §7.2.4.3), so more answers than requests mean a second device answers
+    /// as the same node-ID (late answers after a time-out still match the
+    /// attempts that asked for them).
+    std::uint64_t unrequested_responses = 0;
   };
   const Counters& counters() const noexcept;
 

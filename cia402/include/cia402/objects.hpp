@@ -7,6 +7,9 @@
 
 namespace cia402::od {
 
+/// CiA 402 §6.2.1 (IEC 61800-7-201): what the drive does when its connection
+/// to the master ends (heartbeat or life guarding lost, the bus gone).
+inline constexpr std::uint16_t k6007_abort_connection_option_code = 0x6007;
 inline constexpr std::uint16_t k603f_error_code = 0x603F;
 inline constexpr std::uint16_t k6040_controlword = 0x6040;
 inline constexpr std::uint16_t k6041_statusword = 0x6041;

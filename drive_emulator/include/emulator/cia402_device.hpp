@@ -190,6 +190,22 @@ class Cia402Device final : public canopen::Service {
   /// 0x603F = `error_code`, EMCY `error_code` with `register_bits` (+ generic).
   void raise_fault(std::uint16_t error_code, canopen::ErrorRegister register_bits,
                    canopen::TimePoint now);
+  /// What ended the connection to the master: the events 0x6007 reacts to.
+  enum class ConnectionLoss : std::uint8_t {
+    Heartbeat,     ///< a 0x1016 heartbeat consumer timed out (the master stopped producing)
+    LifeGuarding,  ///< no node guarding RTR within 0x100C x 0x100D
+    Bus,           ///< the drive's own link went away (bus-off, the ipc: hub gone)
+  };
+  /// The connection to the master ended: the reaction of 0x6007 abort
+  /// connection option code (CiA 402 §6.2.1): 0 none (logged); 1 Fault
+  /// (transition 13 with the 0x605E reaction, 0x603F = 0x8130 heartbeat or
+  /// life guard error, 0x7500 communication error for the bus, EMCY with
+  /// error register bit 4); 2 the disable voltage command (the motor coasts
+  /// on DeviceConfig::coast_deceleration); 3 the quick stop command (0x605A).
+  /// The commands act as if the master had written them to 0x6040; in a state
+  /// they do not leave (Switch on disabled, Fault) nothing changes. `now` is
+  /// physics time.
+  void abort_connection(ConnectionLoss cause, canopen::TimePoint now);
   /// The position is no longer referenced (NMT reset node, encoder fault).
   void invalidate_home();
 

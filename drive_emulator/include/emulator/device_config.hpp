@@ -43,6 +43,19 @@ enum class HaltOption : std::int16_t {
   VoltageLimit = 4,  ///< modelled as the quick stop ramp
 };
 
+/// 0x6007 abort connection option code (CiA 402 §6.2.1; IEC 61800-7-201
+/// "abort connection option code"): the drive's reaction when the connection
+/// to its master ends: the master's heartbeat is lost (0x1016 consumer time
+/// out), life guarding fails (0x100C x 0x100D), or the bus goes away (the
+/// drive's own CAN link: bus-off, the ipc: hub gone). Negative values are
+/// manufacturer-specific; this drive has none.
+enum class AbortConnectionOption : std::int16_t {
+  NoAction = 0,        ///< the drive goes on as commanded
+  Fault = 1,           ///< fault signal: transition 13, 0x603F = 0x8130 (or 0x7500 for the bus), 0x605E reaction
+  DisableVoltage = 2,  ///< the disable voltage command: transitions 7, 9, 10, 12 (the motor coasts)
+  QuickStop = 3,       ///< the quick stop command: transitions 7, 10, 11 (0x605A reaction)
+};
+
 /// What a limit switch (0x60FD bit 0/1) does outside homing mode, when the
 /// axis moves toward it. In homing mode the homing engine owns the limits
 /// (docs/HOMING.md, "Homing status bits").
@@ -136,12 +149,13 @@ struct DeviceConfig {
   std::uint32_t homing_acceleration = 100'000;             ///< 0x609A
   std::int32_t home_offset = 0;                            ///< 0x607C
 
-  // ---- option codes (0x605A-0x605E) ------------------------------------------
+  // ---- option codes (0x6007, 0x605A-0x605E) ----------------------------------
   QuickStopOption quick_stop_option = QuickStopOption::QuickStopRamp;
   DisableOption shutdown_option = DisableOption::DisableDrive;
   DisableOption disable_operation_option = DisableOption::SlowDown;
   HaltOption halt_option = HaltOption::SlowDownRamp;
   FaultReactionOption fault_reaction_option = FaultReactionOption::QuickStopRamp;
+  AbortConnectionOption abort_connection_option = AbortConnectionOption::QuickStop;  ///< 0x6007
 
   // ---- manufacturer choices ---------------------------------------------------
   LimitSwitchReaction limit_switch_reaction = LimitSwitchReaction::StopAndBlock;

@@ -33,6 +33,13 @@
 // restarts the application and makes the position unreferenced
 // (Cia402Device::reset_application).
 //
+// Connection loss (CiA 402 0x6007 abort connection option code, default 3
+// quick stop): a heartbeat consumer time-out (0x1016, which a master fills
+// with its own heartbeat), a life-guarding event (0x100C x 0x100D, both 0
+// until a master writes them) and the drive's bus endpoint leaving
+// LinkState::Up (looked at every wake-up of the device) each run
+// Cia402Device::abort_connection().
+//
 // Time scale. The physics and the drive's firmware (axis, control cycle,
 // homing, profiles) run on physics time
 //     physics = origin + (t - origin) * time_scale

@@ -23,6 +23,7 @@ enum class FailureKind : std::uint8_t {
   NodeLost,           ///< heartbeat or TPDOs of the node stopped
   Halted,             ///< stopped by the master because another axis failed
   BadArgument,        ///< a request that cannot be carried out as given
+  DuplicateNode,      ///< two devices answer as one node-ID (two boot-ups, two SDO answers)
 };
 
 std::string_view to_string(FailureKind kind);

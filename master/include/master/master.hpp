@@ -13,14 +13,18 @@
 //
 // Bring-up (per requested node, the nodes in parallel):
 //   1. NMT reset communication; wait for the boot-up (MasterOptions::boot_up_timeout;
-//      the failure names every node that stayed silent);
+//      the failure names every node that stayed silent), then kBootUpSettle for
+//      a second one: a node that sent two is reset once more (a boot-up of its
+//      power-on may have crossed the reset), and two boot-ups again are two
+//      devices answering as that node-ID (DuplicateNode);
 //   2. SDO: 0x1000 must be 0x00020192 (CiA 402 servo drive); 0x1018:1..4 read and,
 //      if MasterOptions::expected_identity has the node, compared;
 //   3. SDO: the drive TPDO1..4 (0x1800.., 0x1A00..) checked against the map the
 //      process image expects, and re-mapped by the CiA 301 procedure if they differ;
-//   4. SDO: 0x1017 producer heartbeat time; homing parameters 0x6098, 0x6099:1/2,
-//      0x609A from the configuration, 0x607C = cia402::home_offset_for the
-//      configured method (the configured home_offset, else the method's nominal home);
+//   4. SDO: 0x1017 producer heartbeat time; 0x1016:1 the master's heartbeat (below);
+//      homing parameters 0x6098, 0x6099:1/2, 0x609A from the configuration,
+//      0x607C = cia402::home_offset_for the configured method (the configured
+//      home_offset, else the method's nominal home);
 //   5. heartbeat consumer entry for the node; NMT start; wait for its first
 //      TPDO1 and TPDO2 (MasterOptions::first_pdo_timeout).
 //
@@ -63,6 +67,12 @@
 //      configuration's values and touch probe 1 is switched off.
 // The drive ends in Operation enabled, mode 6, homed.
 //
+// The master's heartbeat (MasterOptions::master_heartbeat_ms): produced
+// from the first bring-up until release(); each drive brought up consumes it
+// (step 4 writes 0x1016:1). release() writes 0x1016:1 = 0 to those drives so
+// that a master that ends on purpose leaves them as they are; one that is
+// killed leaves them to their 0x6007 reaction.
+//
 // Home-all: the groups of homing_plan.hpp's home_groups(), one after the
 // other, the axes of a group together. When one axis fails, the others of its
 // group are halted (controlword bit 8) and later groups are not started.
@@ -74,6 +84,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <span>
 #include <string>
 #include <vector>
@@ -82,6 +93,7 @@
 #include "canopen/emcy.hpp"
 #include "canopen/executor.hpp"
 #include "canopen/heartbeat_consumer.hpp"
+#include "canopen/heartbeat_producer.hpp"
 #include "canopen/nmt_master.hpp"
 #include "canopen/od_communication.hpp"
 #include "canopen/sdo_client.hpp"
@@ -109,6 +121,23 @@ struct MasterOptions {
   /// Written to each drive's 0x1017; the master consumes it with heartbeat_consumer_ms.
   std::uint16_t heartbeat_producer_ms = 100;
   std::uint16_t heartbeat_consumer_ms = 350;
+  /// The master's own heartbeat (CiA 301 §7.2.8.3.2.2: what its 0x1017 would
+  /// be), produced from the first bring-up on as node `node_id`. Bring-up
+  /// makes every drive consume it (0x1016:1 = node-ID << 16 | the consumer
+  /// time, CiA 301 §7.5.2.20), so that a master that dies or hangs stops the
+  /// drives: each reacts to the loss per its 0x6007 abort connection option
+  /// code (CiA 402, default quick stop). 0: no heartbeat, no consumer.
+  std::uint16_t master_heartbeat_ms = 100;
+  /// The drives' consumer time of the master's heartbeat: 3 periods, so one or
+  /// two heartbeats lost on the bus are not a lost master.
+  std::uint16_t drive_heartbeat_consumer_ms = 300;
+  /// While the master's bus is away (Bus::link_state() not Up: an ipc: hub
+  /// restarting) the running operations wait for it; once it has been away
+  /// this long they fail (BusError, "the bus went away").
+  canopen::Duration bus_away_limit = std::chrono::seconds(10);
+  /// The node-ID of the master's heartbeat (COB-ID 0x700 + ID); default: the
+  /// highest 1..127 that no configured axis uses (none left: no heartbeat).
+  std::optional<std::uint8_t> node_id;
   ImageOptions image{};
   /// Re-map a drive's TPDOs whose map differs from the image's (else: a failure).
   bool configure_pdos = true;
@@ -254,6 +283,9 @@ struct ScanEntry {
   std::uint32_t device_type = 0;
   std::optional<canopen::od::Identity> identity;
   std::string device_name;
+  /// Why two devices seem to answer as this node-ID ("two SDO answers to one
+  /// request"); empty when nothing showed it.
+  std::string duplicate;
 };
 
 class Master {
@@ -306,6 +338,12 @@ class Master {
   /// Receives TPDOs and heartbeats without sending anything (positions and
   /// status of a bus that another master brought up).
   void listen();
+  /// Hands the drives back before the master ends on purpose: each drive a
+  /// bring-up made consume the master's heartbeat gets 0x1016:1 = 0, then the
+  /// heartbeat stops. `done` with the first failure (the others are still tried).
+  void release(FailureDone done);
+  /// The node-ID of the master's heartbeat; 0 when it produces none.
+  std::uint8_t heartbeat_node_id() const { return heartbeat_node_; }
 
   // ---- SDO and NMT -------------------------------------------------------
   void sdo_read(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
@@ -313,6 +351,12 @@ class Master {
   void sdo_write(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
                  std::vector<std::uint8_t> data, canopen::SdoClient::Callback done);
   void nmt(canopen::NmtCommand command, std::uint8_t node);
+
+  /// Bring-up waits this long after the last boot-up for a second one of the
+  /// same node-ID (two devices answering one reset).
+  static constexpr canopen::Duration kBootUpSettle = std::chrono::milliseconds(50);
+  /// How often the master looks at its bus's link state (Bus::link_state()).
+  static constexpr canopen::Duration kLinkPoll = std::chrono::milliseconds(50);
 
   // ---- observers ---------------------------------------------------------
   const ProcessImage& image() const { return *image_; }
@@ -335,6 +379,7 @@ class Master {
  private:
   struct Watch;
   struct NodeState;
+  class HeartbeatRate;
   class HomingRun;
   class BringUpRun;
   class HomeAllRun;
@@ -358,6 +403,17 @@ class Master {
   std::uint64_t watch(std::uint8_t node, Predicate predicate, canopen::Duration timeout,
                       bool check_now, WatchDone done);
   void end_watches(std::uint8_t node, WatchEnd reason);
+  /// Starts the master's own heartbeat (MasterOptions::master_heartbeat_ms), if not yet.
+  void start_heartbeat();
+  /// Why two devices seem to answer as `node`: two boot-ups for one NMT reset,
+  /// twice in a row (bring-up), heartbeats at twice the rate of one producer
+  /// (HeartbeatRate), or more SDO answers than requests
+  /// (SdoClient::Counters::unrequested_responses); empty when nothing shows it.
+  std::string duplicate_evidence(std::uint8_t node);
+  Failure duplicate_failure(std::uint8_t node, const std::string& evidence) const;
+  /// HeartbeatRate found two producers of `node`'s heartbeat: noted, and
+  /// what waits on the node ends.
+  void duplicate_heartbeats(std::uint8_t node, std::string evidence);
   void on_image_update(const ImageUpdate& update);
 
   NodeState& node_state(std::uint8_t node);
@@ -374,6 +430,20 @@ class Master {
                    FailureDone done);
   void post(std::function<void()> fn);
   Failure sdo_failure(const canopen::SdoResult& result, std::string_view what) const;
+  /// `failure` as it ends an operation that began at `since`: while the
+  /// master's own bus endpoint is not Up (Bus::link_state(): the ipc: hub
+  /// gone, the interface down), or after it was away since `since`, a node
+  /// lost, silent or stopped is the bus that went away, not the drive: BusError.
+  Failure bus_judged(Failure failure, canopen::TimePoint since = canopen::TimePoint::min()) const;
+  /// Every kLinkPoll: notices the bus going away and coming back (below).
+  void watch_link();
+  /// While the bus is away, and for a grace period after it is back, a node
+  /// without TPDOs or heartbeat is not lost: the bus was.
+  bool bus_was_away() const;
+  /// After the bus came back: NMT start to the nodes the master had started
+  /// (their 0x1029 reaction may have put them in Pre-operational); after the
+  /// grace period, the nodes still silent are lost.
+  void after_outage();
   std::string axis_label(std::uint8_t node) const;
   /// The bookkeeping both homing runs share when they end: the node's last
   /// progress (for status), and the log line of the result.
@@ -389,7 +459,17 @@ class Master {
   canopen::ServiceDriver driver_;
   canopen::NmtMaster nmt_;
   canopen::HeartbeatConsumer heartbeat_;
+  std::uint8_t heartbeat_node_ = 0;  // 0: no heartbeat of the master's own
+  canopen::HeartbeatProducer own_heartbeat_;
+  std::set<std::uint8_t> consuming_;    // drives told to consume own_heartbeat_ (0x1016:1)
+  std::set<std::uint8_t> nmt_started_;  // drives a bring-up started (NMT start)
+  bool link_up_ = true;
+  bool link_given_up_ = false;  // away longer than bus_away_limit: the operations were ended
+  canopen::TimePoint link_lost_at_{};
+  std::optional<canopen::TimePoint> link_back_at_;
+  canopen::Duration last_outage_{};
   canopen::EmcyConsumer emcy_;
+  std::unique_ptr<HeartbeatRate> heartbeat_rate_;  // two producers of one node-ID's heartbeat
   std::unique_ptr<ProcessImage> image_;
   std::map<std::uint8_t, std::unique_ptr<NodeState>> nodes_;
   std::map<std::uint64_t, std::unique_ptr<Watch>> watches_;

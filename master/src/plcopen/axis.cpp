@@ -148,6 +148,7 @@ ErrorId error_id_of(const Failure& f) {
     case FailureKind::BusError:
     case FailureKind::SdoFailed:
     case FailureKind::WrongDevice:
+    case FailureKind::DuplicateNode:
     case FailureKind::BadArgument: return ErrorId::CommunicationError;
     case FailureKind::MissingNode:
     case FailureKind::NodeReset:

@@ -51,6 +51,7 @@ int cmd_scan(const Context& c, const ScanArgs& a) {
            {"axis", axis != nullptr ? json(axis->name) : json(nullptr)},
            {"device_type", fmt::format("0x{:08X}", e.device_type)},
            {"device_name", e.device_name}};
+    j["duplicate"] = e.duplicate.empty() ? json(nullptr) : json(e.duplicate);
     if (e.identity) {
       j["identity"] = {{"vendor_id", e.identity->vendor_id},
                        {"product_code", e.identity->product_code},
@@ -64,8 +65,12 @@ int cmd_scan(const Context& c, const ScanArgs& a) {
           axis != nullptr ? axis->name : "-", e.device_type,
           e.device_type == cia402::od::kDeviceTypeServoDrive ? " (CiA 402 servo drive)" : "",
           e.identity ? identity_text(*e.identity) : "identity unreadable", e.device_name));
+      if (!e.duplicate.empty())
+        put(fmt::format("node {}: two devices answer ({})", e.node, e.duplicate));
     }
   }
+  const auto duplicates = std::count_if(found->begin(), found->end(),
+                                        [](const auto& e) { return !e.duplicate.empty(); });
   std::vector<std::string> missing;
   for (const auto& axis : c.robot.axes) {
     if (std::none_of(found->begin(), found->end(),
@@ -78,11 +83,21 @@ int cmd_scan(const Context& c, const ScanArgs& a) {
                       : fmt::format("configured but silent: {}; check their power, node-IDs and "
                                     "the bus {}",
                                     fmt::join(missing, ", "), c.bus_uri);
-  const int code = missing.empty() ? kExitOk : kExitMissingNode;
+  const std::string doubled =
+      duplicates == 0 ? std::string()
+                      : fmt::format("{} node-ID(s) answered by two devices; give each device its "
+                                    "own node-ID (the drive's setting, or LSS)",
+                                    duplicates);
+  const int code = duplicates > 0 ? kExitDeviceError : missing.empty() ? kExitOk : kExitMissingNode;
   if (c.json)
-    put_document(c, json{{"ok", missing.empty()}, {"nodes", doc}}, code, silent);
+    put_document(c, json{{"ok", code == kExitOk}, {"nodes", doc}}, code,
+                 duplicates > 0 ? doubled : silent);
   else
     put(fmt::format("{} node(s) answered", found->size()));
+  if (duplicates > 0) {
+    print_error(doubled);
+    return code;
+  }
   if (!missing.empty()) {
     print_error(silent);
     return code;
