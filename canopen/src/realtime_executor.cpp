@@ -73,6 +73,8 @@ struct RealTimeExecutor::Impl {
     int fd = -1;
     bool polled = false;  // registered with epoll
     FrameHandler handler;
+    LinkHandler on_link;
+    LinkState link = LinkState::Up;  // as last seen
     // The frames of the last receive_many(); [next, count) not yet handed to
     // the handler (left there only when a handler threw).
     std::array<RxFrame, kFramesPerWakeup> batch{};
@@ -235,6 +237,9 @@ struct RealTimeExecutor::Impl {
     }
     if (w->bus == nullptr)
       return;
+    check_link(*w);
+    if (w->bus == nullptr)
+      return;  // the link handler unwatched it
     if (w->fd < 0) {
       // fd-less bus: its ready handler fires again only once it has been drained.
       if (taken == kFramesPerWakeup)
@@ -245,6 +250,16 @@ struct RealTimeExecutor::Impl {
       ::epoll_ctl(epoll.get(), EPOLL_CTL_DEL, w->fd, nullptr);
       w->polled = false;
     }
+  }
+
+  // Executor::watch's `on_link`: the state as the bus says it after a read.
+  static void check_link(Watch& w) {
+    const LinkState state = w.bus->link_state();
+    if (state == w.link)
+      return;
+    w.link = state;
+    if (w.on_link)
+      w.on_link(state);
   }
 
   // One turn of the loop (the callbacks run between two epoll_wait()s) sends
@@ -347,7 +362,7 @@ void RealTimeExecutor::post(Callback cb) {
   impl_->push_posted(std::move(cb));
 }
 
-void RealTimeExecutor::watch(Bus& bus, FrameHandler handler) {
+void RealTimeExecutor::watch(Bus& bus, FrameHandler handler, LinkHandler on_link) {
   if (impl_->watch_key_of.contains(&bus)) {
     throw std::invalid_argument("RealTimeExecutor::watch: bus '" + bus.interface_name() +
                                 "' is already watched; unwatch() it first");
@@ -359,6 +374,8 @@ void RealTimeExecutor::watch(Bus& bus, FrameHandler handler) {
   if (impl_->running)
     bus.hold();  // watched from a callback: joins this turn's batch
   w->handler = std::move(handler);
+  w->on_link = std::move(on_link);
+  w->link = bus.link_state();
   const std::uint64_t key = impl_->next_watch_key++;
   if (w->fd >= 0) {
     impl_->add_to_epoll(w->fd, key);

@@ -93,6 +93,12 @@ struct ServiceDriver::Impl final : FrameSink {
     rearm();
   }
 
+  void on_link(LinkState state) {
+    const TimePoint now = driver.executor_.now();
+    for_each_service([&](Service& s) { s.on_link_change(state, now, *this); });
+    rearm();
+  }
+
   void on_timer() {
     timer = 0;
     armed_at.reset();
@@ -120,7 +126,9 @@ struct ServiceDriver::Impl final : FrameSink {
 ServiceDriver::ServiceDriver(Executor& executor, Bus& bus, std::shared_ptr<spdlog::logger> logger)
     : executor_(executor), bus_(bus), impl_(std::make_unique<Impl>(*this, std::move(logger))) {
   Impl* impl = impl_.get();
-  executor_.watch(bus_, [impl](const RxFrame& rx) { impl->on_frame(rx); });
+  executor_.watch(
+      bus_, [impl](const RxFrame& rx) { impl->on_frame(rx); },
+      [impl](LinkState state) { impl->on_link(state); });
 }
 
 ServiceDriver::~ServiceDriver() {

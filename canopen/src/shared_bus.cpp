@@ -110,10 +110,22 @@ void SharedBus::replace_upstream(std::unique_ptr<Bus> upstream) {
   executor_.unwatch(*upstream_);
   upstream_ = std::move(upstream);
   watch_upstream();
+  signal_all();  // the endpoints' link state is the new upstream's
+}
+
+void SharedBus::signal_all() {
+  const std::vector<Endpoint*> all = endpoints_;  // a handler may attach or destroy endpoints
+  for (Endpoint* e : all) {
+    if (std::find(endpoints_.begin(), endpoints_.end(), e) != endpoints_.end()) e->signal();
+  }
 }
 
 void SharedBus::watch_upstream() {
-  executor_.watch(*upstream_, [this](const RxFrame& rx) { deliver(rx, nullptr); });
+  // A change of the upstream's link is every endpoint's: each is made to be
+  // read (its ready handler), and its executor sees the new link_state().
+  executor_.watch(
+      *upstream_, [this](const RxFrame& rx) { deliver(rx, nullptr); },
+      [this](LinkState) { signal_all(); });
 }
 
 void SharedBus::deliver(const RxFrame& rx, const Endpoint* sender) {

@@ -46,6 +46,8 @@ struct SimExecutor::Impl {
     Impl* impl = nullptr;
     Bus* bus = nullptr;
     FrameHandler handler;
+    LinkHandler on_link;
+    LinkState link = LinkState::Up;  // as last seen
     TimerId drain = 0;      // the pending drain event, if any
     bool draining = false;  // handing frames to the handler right now
   };
@@ -211,6 +213,18 @@ struct SimExecutor::Impl {
       throw;
     }
     w.draining = false;
+    if (w.bus != nullptr)
+      check_link(w);
+  }
+
+  // Executor::watch's `on_link`: the state as the bus says it after a read.
+  static void check_link(Watch& w) {
+    const LinkState state = w.bus->link_state();
+    if (state == w.link)
+      return;
+    w.link = state;
+    if (w.on_link)
+      w.on_link(state);
   }
 
   void post_drain(Watch& w) {
@@ -249,7 +263,7 @@ void SimExecutor::post(Callback cb) {
   impl_->schedule(impl_->now, std::move(cb));
 }
 
-void SimExecutor::watch(Bus& bus, FrameHandler handler) {
+void SimExecutor::watch(Bus& bus, FrameHandler handler, LinkHandler on_link) {
   if (bus.fd() >= 0) {
     throw std::invalid_argument(
         "SimExecutor::watch: bus '" + bus.interface_name() +
@@ -263,6 +277,8 @@ void SimExecutor::watch(Bus& bus, FrameHandler handler) {
   w->impl = impl_.get();
   w->bus = &bus;
   w->handler = std::move(handler);
+  w->on_link = std::move(on_link);
+  w->link = bus.link_state();
   Impl::Watch* wp = w.get();
   impl_->watches.emplace(&bus, std::move(w));
   bus.set_ready_handler([wp] { wp->impl->on_ready(*wp); });

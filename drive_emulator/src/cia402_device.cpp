@@ -194,6 +194,7 @@ void Cia402Device::reset_application(canopen::TimePoint now) {
 // ---- connection loss (0x6007) ------------------------------------------------------
 
 void Cia402Device::abort_connection(ConnectionLoss cause, canopen::TimePoint now) {
+  wake(now);  // an event-driven drive may be asleep (at rest, settled)
   const char* what = "the bus went away";
   if (cause == ConnectionLoss::Heartbeat) what = "the master's heartbeat was lost (0x1016)";
   if (cause == ConnectionLoss::LifeGuarding) what = "life guarding failed (0x100C x 0x100D)";

@@ -98,9 +98,24 @@ class EmulatedDrive::DeviceService final : public canopen::Service {
 
   void on_time(TimePoint now, canopen::FrameSink& out) override {
     last_wake_ = now;
-    watch_link(now);
     drive_.device_->on_time(drive_.time_.physics_of(now), out);
     observe();
+  }
+
+  // The drive's CAN link (a controller's bus-off, the ipc: hub gone) is the
+  // third event of 0x6007, acted on when it leaves Up; the executor reports
+  // the change at once, asleep or not (Executor::watch's `on_link`).
+  void on_link_change(canopen::LinkState state, TimePoint now, canopen::FrameSink&) override {
+    const bool up = state == canopen::LinkState::Up;
+    if (link_up_ && !up) {
+      drive_.logger_->warn("the bus went away ({}: {})", canopen::to_string(state),
+                           drive_.bus_->error().message());
+      drive_.device_->abort_connection(Cia402Device::ConnectionLoss::Bus, drive_.time_.physics_of(now));
+      observe();
+    } else if (!link_up_ && up) {
+      drive_.logger_->info("the bus is back");
+    }
+    link_up_ = up;
   }
 
   std::optional<TimePoint> next_deadline() const override {
@@ -113,20 +128,6 @@ class EmulatedDrive::DeviceService final : public canopen::Service {
   }
 
  private:
-  // The drive's CAN link (a controller's bus-off, the ipc: hub gone) is the
-  // third event of 0x6007: looked at every wake-up, acted on when it leaves Up.
-  void watch_link(TimePoint now) {
-    const bool up = drive_.bus_->link_state() == canopen::LinkState::Up;
-    if (link_up_ && !up) {
-      drive_.logger_->warn("the bus went away ({}: {})", canopen::to_string(drive_.bus_->link_state()),
-                           drive_.bus_->error().message());
-      drive_.device_->abort_connection(Cia402Device::ConnectionLoss::Bus, drive_.time_.physics_of(now));
-    } else if (!link_up_ && up) {
-      drive_.logger_->info("the bus is back");
-    }
-    link_up_ = up;
-  }
-
   void observe() {
     const Cia402Device& device = *drive_.device_;
     auto& log = *drive_.logger_;
@@ -275,6 +276,11 @@ canopen::LocalNode& EmulatedDrive::node() { return *node_; }
 Cia402Device& EmulatedDrive::device() { return *device_; }
 const Cia402Device& EmulatedDrive::device() const { return *device_; }
 canopen::ServiceDriver& EmulatedDrive::driver() { return *driver_; }
+
+void EmulatedDrive::raise_fault(std::uint16_t error_code, canopen::ErrorRegister register_bits) {
+  device_->raise_fault(error_code, register_bits, time_.physics_of(executor_.now()));
+  driver_->poke();
+}
 
 void EmulatedDrive::power_on() {
   if (powered_) return;

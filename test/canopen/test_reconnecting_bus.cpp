@@ -124,15 +124,20 @@ TEST_CASE(
   CHECK(echo->frame.id == 0x201);
 }
 
-TEST_CASE("ReconnectingBus on a RealTimeExecutor: frames flow again after the hub restarts",
-          "[ipc][reconnect]") {
+TEST_CASE(
+    "ReconnectingBus on a RealTimeExecutor: frames flow again after the hub restarts, the watch "
+    "is told Down and Up",
+    "[ipc][reconnect]") {
   TempDir dir;
   const std::string path = dir.path + "/x.sock";
   auto hub = serve(path);
   RealTimeExecutor executor;
   ReconnectingBus bus([path] { return IpcBus::connect(path); }, {}, test_support::null_logger());
   std::vector<std::uint32_t> ids;
-  executor.watch(bus, [&](const RxFrame& rx) { ids.push_back(rx.frame.id); });
+  std::vector<LinkState> links;  // Executor::watch's on_link, as the executor reports it
+  executor.watch(
+      bus, [&](const RxFrame& rx) { ids.push_back(rx.frame.id); },
+      [&](LinkState state) { links.push_back(state); });
   const auto run_until = [&](auto done) {
     const auto limit = std::chrono::steady_clock::now() + 5s;
     while (!done() && std::chrono::steady_clock::now() < limit)
@@ -144,10 +149,15 @@ TEST_CASE("ReconnectingBus on a RealTimeExecutor: frames flow again after the hu
     REQUIRE_FALSE(peer->send(Frame::make(0x701, {0x05})));
     REQUIRE(run_until([&] { return ids.size() == 1; }));
   }
+  CHECK(links.empty());
   hub.reset();
-  REQUIRE(run_until([&] { return bus.link_state() == LinkState::Down; }));
+  REQUIRE(run_until([&] { return !links.empty(); }));  // nothing sent: the hang-up alone tells
+  CHECK(links == std::vector<LinkState>{LinkState::Down});
+  CHECK(bus.link_state() == LinkState::Down);
   hub = serve(path);
-  REQUIRE(run_until([&] { return bus.link_state() == LinkState::Up; }));
+  REQUIRE(run_until([&] { return links.size() == 2; }));
+  CHECK(links.back() == LinkState::Up);
+  CHECK(bus.link_state() == LinkState::Up);
   auto peer = IpcBus::connect(path);
   REQUIRE_FALSE(peer->send(Frame::make(0x702, {0x05})));
   REQUIRE(run_until([&] { return ids.size() == 2; }));

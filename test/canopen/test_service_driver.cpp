@@ -25,6 +25,7 @@ class FakeService final : public Service {
   std::function<void(const Frame&, TimePoint, FrameSink&)> when_frame;  // default: nothing
   std::vector<TimePoint> on_time_calls;
   std::vector<std::pair<std::uint32_t, TimePoint>> frames;
+  std::vector<std::pair<LinkState, TimePoint>> links;
 
   void on_frame(const Frame& f, TimePoint now, FrameSink& out) override {
     frames.emplace_back(f.id, now);
@@ -40,6 +41,9 @@ class FakeService final : public Service {
     }
   }
   std::optional<TimePoint> next_deadline() const override { return deadline; }
+  void on_link_change(LinkState state, TimePoint now, FrameSink&) override {
+    links.emplace_back(state, now);
+  }
 };
 
 // A bus whose send() always fails, to see the driver count and log it.
@@ -52,7 +56,9 @@ class RefusingBus final : public Bus {
   std::string interface_name() const override { return "refuse0"; }
   BusCounters counters() const override { return {}; }
   void set_ready_handler(std::function<void()> h) override { ready = std::move(h); }
+  LinkState link_state() const noexcept override { return link; }
   std::function<void()> ready;
+  LinkState link = LinkState::Up;
 };
 
 struct Rig {
@@ -286,4 +292,34 @@ TEST_CASE("ServiceDriver's destructor unwatches the bus and cancels its timer", 
   CHECK(a.on_time_calls.empty());
   // The frame still reached the node's endpoint; nobody took it.
   CHECK(rig.node->receive());
+}
+
+TEST_CASE("ServiceDriver tells every engine when the bus's link changes, once per change, asleep or not",
+          "[driver]") {
+  SimExecutor ex;
+  RefusingBus bus;
+  ServiceDriver driver(ex, bus, nullptr);
+  FakeService a;
+  FakeService b;
+  driver.add(a);
+  driver.add(b);
+  ex.run_until(at(100ms));  // no deadline: neither engine is woken for time
+  CHECK(a.on_time_calls.empty());
+
+  bus.link = LinkState::Disconnected;  // the hub hung up: the transport makes itself read
+  bus.ready();
+  ex.run_until(at(101ms));
+  const std::vector<std::pair<LinkState, TimePoint>> gone{{LinkState::Disconnected, at(100ms)}};
+  CHECK(a.links == gone);
+  CHECK(b.links == gone);
+  bus.ready();  // read again, nothing changed: not told again
+  ex.run_until(at(102ms));
+  CHECK(a.links.size() == 1);
+
+  bus.link = LinkState::Up;
+  bus.ready();
+  ex.run_until(at(200ms));
+  REQUIRE(a.links.size() == 2);
+  CHECK(a.links.back() == std::pair{LinkState::Up, at(102ms)});
+  CHECK(b.links.size() == 2);
 }

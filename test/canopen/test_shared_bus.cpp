@@ -51,7 +51,7 @@ class Refusing final : public Bus {
  public:
   std::error_code send(const Frame&) override { return refuse; }
   std::optional<RxFrame> receive() override { return std::nullopt; }
-  void set_ready_handler(std::function<void()>) override {}
+  void set_ready_handler(std::function<void()> h) override { ready = std::move(h); }
   std::error_code set_filters(std::span<const Filter>) override { return {}; }
   bool fd_capable() const noexcept override { return false; }
   std::string interface_name() const override { return "refusing0"; }
@@ -62,8 +62,15 @@ class Refusing final : public Bus {
   std::error_code error() const noexcept override {
     return gone ? make_error_code(BusErrc::Disconnected) : std::error_code{};
   }
+  /// The link goes away (or comes back), and the executor is told, as a
+  /// socket polls readable when its peer hangs up.
+  void set_gone(bool on) {
+    gone = on;
+    if (ready) ready();
+  }
   std::error_code refuse;
   bool gone = false;
+  std::function<void()> ready;
 };
 
 }  // namespace
@@ -178,9 +185,32 @@ TEST_CASE("shared bus: a frame the upstream refuses reaches no one, error frames
   CHECK(ids_of(log, "b") == std::vector<std::uint32_t>{0x040});
 
   CHECK(b.bus->link_state() == LinkState::Up);
-  up.gone = true;
+  up.set_gone(true);
   CHECK(a.bus->link_state() == LinkState::Disconnected);
   CHECK(b.bus->error() == BusErrc::Disconnected);
+}
+
+TEST_CASE("shared bus: a change of the upstream's link reaches every endpoint's watch",
+          "[shared-bus]") {
+  SimExecutor executor;
+  auto upstream = std::make_unique<Refusing>();
+  Refusing& up = *upstream;
+  SharedBus shared(executor, std::move(upstream));
+  std::array<std::unique_ptr<Bus>, 2> endpoints{shared.attach(), shared.attach()};
+  std::array<std::vector<LinkState>, 2> links;
+  for (std::size_t i = 0; i < endpoints.size(); ++i) {
+    executor.watch(
+        *endpoints[i], [](const RxFrame&) {}, [&links, i](LinkState s) { links[i].push_back(s); });
+  }
+  executor.run_for(10ms);
+  CHECK(links[0].empty());
+  up.set_gone(true);
+  executor.run_for(10ms);
+  for (const auto& l : links) CHECK(l == std::vector<LinkState>{LinkState::Disconnected});
+  up.set_gone(false);
+  executor.run_for(10ms);
+  for (const auto& l : links) CHECK(l == std::vector<LinkState>{LinkState::Disconnected, LinkState::Up});
+  for (auto& e : endpoints) executor.unwatch(*e);
 }
 
 TEST_CASE("shared bus: a new upstream (a reconnect) keeps the endpoints", "[shared-bus]") {

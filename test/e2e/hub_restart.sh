@@ -67,7 +67,9 @@ for n in 1 2 3 4 5; do m sdo write $n 6007 0 --type i16 > /dev/null 2>> "$work/s
 home_all_across_restart 1
 [ $status -eq 0 ] || fail "home-all across a hub restart (0x6007 = 0) exited with $status"
 grep -q "Home complete (5 axes" "$work/home1.out" || fail "home-all across the restart did not complete all five axes"
-[ "$(count 'reconnected after' "$work/emulator.err")" -ge 5 ] || fail "the emulator's drives did not reconnect"
+# The emulator's nodes share one connection (SharedBus): it reconnects once, and every drive sees its link come back.
+[ "$(count 'reconnected after' "$work/emulator.err")" -ge 1 ] || fail "the emulator did not reconnect"
+[ "$(count 'the bus is back' "$work/emulator.err")" -ge 5 ] || fail "not every drive saw the bus come back"
 
 # ---- 0x6007 = 3: the drives quick-stop; home-all says the bus went away ------------
 for n in 1 2 3 4 5; do m sdo write $n 6007 3 --type i16 > /dev/null 2>> "$work/sdo.err" || fail "0x6007 of node $n"; done

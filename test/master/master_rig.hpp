@@ -45,7 +45,11 @@ class RecordingBus final : public canopen::Bus {
       }  // what arrives at a link that is gone is lost
       return std::nullopt;
     }
-    return inner_->receive();
+    for (;;) {
+      auto rx = inner_->receive();
+      if (!rx || !drop_received || !drop_received(rx->frame))
+        return rx;
+    }
   }
   canopen::LinkState link_state() const noexcept override {
     return cut ? canopen::LinkState::Disconnected : canopen::LinkState::Up;
@@ -55,6 +59,7 @@ class RecordingBus final : public canopen::Bus {
   }
   int fd() const noexcept override { return inner_->fd(); }
   void set_ready_handler(std::function<void()> handler) override {
+    ready_ = handler;
     inner_->set_ready_handler(std::move(handler));
   }
   std::error_code set_filters(std::span<const canopen::Filter> filters) override {
@@ -77,10 +82,20 @@ class RecordingBus final : public canopen::Bus {
     return n;
   }
   std::vector<canopen::Frame> sent;
-  /// No frame goes out or comes in; link_state() is Disconnected (an ipc: hub that hung up).
+  /// No frame goes out or comes in; link_state() is Disconnected (an ipc: hub
+  /// that hung up). The executor is told, as a socket polls readable when its
+  /// peer hangs up.
+  void set_cut(bool on) {
+    cut = on;
+    if (ready_)
+      ready_();
+  }
   bool cut = false;
+  /// Received frames it returns true for are lost at this endpoint only.
+  std::function<bool(const canopen::Frame&)> drop_received;
 
  private:
+  std::function<void()> ready_;
   std::unique_ptr<canopen::Bus> inner_;
   bool keep_ = true;
 };

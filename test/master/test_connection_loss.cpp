@@ -71,8 +71,8 @@ TEST_CASE("bring-up makes every drive consume the master's heartbeat (0x1016:1),
   for (const int n : kAllNodes) {
     INFO("node " << n);
     auto& od = rig.robot->drive(static_cast<std::uint8_t>(n)).dictionary();
-    // CiA 301 §7.5.2.20: node-ID in bits 23..16, 300 ms (3 periods) in 15..0.
-    CHECK(od.get<std::uint32_t>(0x1016, 1) == (127U << 16 | 300U));
+    // CiA 301 §7.5.2.20: node-ID in bits 23..16, 500 ms (5 periods) in 15..0.
+    CHECK(od.get<std::uint32_t>(0x1016, 1) == (127U << 16 | 500U));
     CHECK(od.get<std::int16_t>(cia402::od::k6007_abort_connection_option_code, 0) == 3);
   }
   rig.executor.run_for(1s);
@@ -123,18 +123,21 @@ TEST_CASE(
 
       // SIGKILL: the master's process is gone, nothing more leaves it.
       const auto killed = rig.executor.now();
+      const auto consumer = std::chrono::milliseconds(rig.master->options().drive_heartbeat_consumer_ms);
+      const auto period = std::chrono::milliseconds(rig.master->options().master_heartbeat_ms);
+      REQUIRE(consumer == 500ms);
       rig.master.reset();
-      rig.recording->cut = true;
+      rig.recording->set_cut(true);
 
       // The last heartbeat left at most one period (100 ms) before: no drive
-      // may react before last heartbeat + 300 ms, i.e. not before killed + 200 ms.
-      rig.executor.run_until(killed + 199ms);
+      // may react before last heartbeat + 500 ms, i.e. not before killed + 400 ms.
+      rig.executor.run_until(killed + consumer - period - 1ms);
       for (const int n : kAllNodes) {
         INFO("node " << n);
         CHECK(rig.robot->drive(static_cast<std::uint8_t>(n)).device().state() ==
               DriveState::OperationEnabled);
       }
-      // Consumer time (300 ms) plus the stop ramp from the speed each drive
+      // Consumer time (500 ms) plus the stop ramp from the speed each drive
       // has now: 0x6085 quick stop deceleration for 1 and 3 (0x605E / 0x605A
       // quick stop ramp), the coast deceleration for 2 (the motor without
       // power); 2 ms of control cycles more.
@@ -149,7 +152,7 @@ TEST_CASE(
       }
       INFO("longest stop ramp " << ramp_s << " s");
       const auto bound =
-          killed + 300ms +
+          killed + consumer +
           std::chrono::duration_cast<canopen::Duration>(std::chrono::duration<double>(ramp_s)) +
           2ms;
       rig.executor.run_until(bound);
@@ -224,9 +227,9 @@ TEST_CASE("life guarding lost and the bus lost: the drive's 0x6007 reaction",
   SECTION("the drive's bus goes away: quick stop, then fault with 0x7500 for 0x6007 = 1") {
     REQUIRE(rig.robot->drive(3).dictionary().set(cia402::od::k6007_abort_connection_option_code, 0,
                                                  std::int16_t{1}) == canopen::SdoAbort::None);
-    rig.drive_buses.at(2)->cut = true;
-    rig.drive_buses.at(3)->cut = true;
-    rig.executor.run_for(5ms);  // the next control cycles see the link
+    rig.drive_buses.at(2)->set_cut(true);
+    rig.drive_buses.at(3)->set_cut(true);
+    rig.executor.run_for(5ms);  // the executor reports the link change; the reaction is at rest
     CHECK(rig.robot->drive(2).device().state() == DriveState::SwitchOnDisabled);
     CHECK(rig.robot->drive(3).device().state() == DriveState::Fault);
     CHECK(rig.robot->drive(3).device().error_code() ==
@@ -245,7 +248,7 @@ TEST_CASE(
   rig.master->home_all({{1, 2, 3, 4, 5}}, std::nullopt,
                        [&](const master::HomeAllReport& r) { report = r; });
   run_until_all_homing(rig);
-  rig.recording->cut = true;  // the hub hung up on the master, and does not come back
+  rig.recording->set_cut(true);  // the hub hung up on the master, and does not come back
   const auto cut_at = rig.executor.now();
   REQUIRE(rig.executor.run_until([&] { return report.has_value(); }, rig.executor.now() + 20s));
   // The master waits MasterOptions::bus_away_limit (10 s) for the bus, then ends the operation.
@@ -329,12 +332,12 @@ TEST_CASE(
       rig.master->home_all({{1, 2, 3, 4, 5}}, std::nullopt,
                            [&](const master::HomeAllReport& r) { report = r; });
       run_until_all_homing(rig);
-      rig.recording->cut = true;  // the hub restarts: the master's endpoint is away for 1 s
+      rig.recording->set_cut(true);  // the hub restarts: the master's endpoint is away for 1 s
       rig.executor.run_for(1s);
       CHECK_FALSE(report);  // nothing is judged while the bus is away
       // The drives lost the master's heartbeat: CiA 301 0x1029 put them in Pre-operational.
       CHECK(rig.robot->drive(1).node().nmt_state() == canopen::NmtState::PreOperational);
-      rig.recording->cut = false;
+      rig.recording->set_cut(false);
       REQUIRE(rig.executor.run_until([&] { return report.has_value(); }, rig.executor.now() + 60s));
       INFO(report->failure.text());
       CHECK(rig.sink->contains("the bus is back after"));

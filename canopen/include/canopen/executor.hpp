@@ -19,6 +19,7 @@ class Executor {
  public:
   using Callback = std::function<void()>;
   using FrameHandler = std::function<void(const RxFrame&)>;
+  using LinkHandler = std::function<void(LinkState)>;
 
   virtual ~Executor() = default;
 
@@ -41,7 +42,16 @@ class Executor {
   /// Delivers every frame the bus receives to `handler`, on the executor's
   /// thread, in the bus's order. One handler per bus; the bus must outlive the
   /// watch (call unwatch() first).
-  virtual void watch(Bus& bus, FrameHandler handler) = 0;
+  ///
+  /// `on_link`, if given, is called with the new Bus::link_state() whenever
+  /// it differs from the one last seen (at watch(), or the last call): the
+  /// executor looks after each time it reads the bus, and a transport makes
+  /// itself read when its link changes (an ipc: socket polls readable when
+  /// the hub hangs up; an fd-less bus calls its ready handler). So an engine
+  /// that sleeps until its next deadline still learns at once that the bus
+  /// went away (a drive's 0x6007 reaction, CiA 402 §6.2.1).
+  virtual void watch(Bus& bus, FrameHandler handler, LinkHandler on_link) = 0;
+  void watch(Bus& bus, FrameHandler handler) { watch(bus, std::move(handler), LinkHandler{}); }
   virtual void unwatch(Bus& bus) = 0;
 };
 

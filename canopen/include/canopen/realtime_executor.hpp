@@ -40,7 +40,8 @@ class RealTimeExecutor final : public Executor {
   /// batch not yet delivered are discarded, as closing the bus would; a
   /// handler that throws loses none (the rest of the batch comes next turn). Throws std::system_error if epoll refuses
   /// the fd, std::invalid_argument if the bus is already watched.
-  void watch(Bus& bus, FrameHandler handler) override;
+  using Executor::watch;
+  void watch(Bus& bus, FrameHandler handler, LinkHandler on_link) override;
   void unwatch(Bus& bus) override;
 
   /// Runs until stop(). Exceptions thrown by callbacks propagate out of run();

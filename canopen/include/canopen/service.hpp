@@ -8,6 +8,7 @@
 #include <optional>
 #include <vector>
 
+#include "canopen/bus.hpp"
 #include "canopen/frame.hpp"
 #include "canopen/time.hpp"
 
@@ -44,6 +45,15 @@ class Service {
   /// The earliest time at which on_time() must next be called, if any. Asked
   /// again after every call into the engine (including the application's own).
   virtual std::optional<TimePoint> next_deadline() const = 0;
+
+  /// The bus endpoint's link changed to `state` at `now` (Executor::watch's
+  /// `on_link`): the hub hung up, bus-off, the link came back. Default:
+  /// nothing (most engines learn of a dead link from their own time-outs).
+  virtual void on_link_change(LinkState state, TimePoint now, FrameSink& out) {
+    (void)state;
+    (void)now;
+    (void)out;
+  }
 };
 
 }  // namespace canopen

@@ -8,6 +8,8 @@
 //   added, with the executor's time of receipt. Error message frames
 //   (FrameFlag::Error, only delivered if someone enabled them on the bus) are
 //   not CANopen messages and are not handed on.
+// - When the bus's link state changes (Executor::watch's `on_link`), every
+//   engine's on_link_change() is called, in the order they were added.
 // - When the timer fires at time t, on_time(t) is called on each engine whose
 //   next_deadline() is at or before t, in the order they were added.
 // - After every on_frame()/on_time() round and every poke(), add() and

@@ -22,7 +22,10 @@
 //   controllers on one CAN bus before arbitration.
 // - Receive time: frames from the upstream carry its timestamp; frames from
 //   another endpoint the executor's now() (virtual time on a SimExecutor).
-// - Link state and error are the upstream's. Each endpoint has its own
+// - Link state and error are the upstream's; when the upstream's changes (or
+//   replace_upstream() puts another in its place) every endpoint is made to be
+//   read, so the executors watching them report the change (Executor::watch's
+//   `on_link`). Each endpoint has its own
 //   filters, error-frame switch and counters; its receive queue is bounded by
 //   kQueueLimit frames (beyond: rx_dropped), which a watched endpoint never
 //   reaches since the executor drains it every turn.
@@ -62,6 +65,7 @@ class SharedBus {
   class Endpoint;
   void deliver(const RxFrame& rx, const Endpoint* sender);
   void watch_upstream();
+  void signal_all();  // makes every endpoint be read (a link change)
 
   Executor& executor_;
   std::unique_ptr<Bus> upstream_;

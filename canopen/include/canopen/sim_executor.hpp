@@ -44,7 +44,8 @@ class SimExecutor final : public Executor {
   /// that throws leaves the bus's remaining frames to a posted drain. Throws
   /// std::invalid_argument for a bus with a file descriptor (those need the
   /// RealTimeExecutor) or a bus already watched.
-  void watch(Bus& bus, FrameHandler handler) override;
+  using Executor::watch;
+  void watch(Bus& bus, FrameHandler handler, LinkHandler on_link) override;
   void unwatch(Bus& bus) override;
 
   /// Runs the earliest pending event (advancing time to it); false if none.

@@ -157,6 +157,12 @@ class EmulatedDrive {
   canopen::ParameterStore& parameter_store() { return *store_; }
   Cia402Device& device();
   const Cia402Device& device() const;
+  /// A fault of the drive's own (an encoder fault, an overcurrent...) now:
+  /// Cia402Device::raise_fault at the executor's time, and the drive's timer
+  /// re-armed (ServiceDriver::poke), so an event-driven drive asleep at rest
+  /// sends its Fault statusword and EMCY at once. Tests inject faults here;
+  /// calling the device directly leaves its frames until its next wake-up.
+  void raise_fault(std::uint16_t error_code, canopen::ErrorRegister register_bits);
   canopen::Bus& bus() { return *bus_; }
   canopen::ServiceDriver& driver();
   const TimeScale& time_scale() const { return time_; }
