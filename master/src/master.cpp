@@ -198,6 +198,14 @@ Master::Master(canopen::Executor& executor, canopen::Bus& bus, cia402::RobotSett
   image_->on_lost([this](const NodeLostEvent& e) {
     if (e.lost && bus_was_away()) {
       logger_->warn("{}: no TPDO{} while the bus was away: not lost", axis_label(e.node), e.tpdo);
+    } else if (e.lost && heartbeat_alive(e.node)) {
+      // TPDOs lost on a lossy bus while the heartbeat still comes and says
+      // Operational: the node is alive (a silent node loses its heartbeat
+      // too, and the heartbeat time-out then finds its TPDOs silent: lost
+      // then). A heartbeat saying Stopped or Pre-operational explains the
+      // silence: lost now.
+      logger_->warn("{}: no TPDO{} for {}, but its heartbeat comes: not lost", axis_label(e.node),
+                    e.tpdo, seconds_text(image_->lost_after()));
     } else if (e.lost) {
       logger_->error("{}: no TPDO{} for {} (event timer x {}): node lost", axis_label(e.node),
                      e.tpdo, seconds_text(image_->lost_after()), options_.image.lost_factor);
@@ -783,6 +791,12 @@ void Master::watch_link() {
     if (*alive)
       watch_link();
   });
+}
+
+bool Master::heartbeat_alive(std::uint8_t node) const {
+  const auto seen = heartbeat_.last_seen(node);
+  return seen && executor_.now() - *seen < std::chrono::milliseconds(options_.heartbeat_consumer_ms) &&
+         heartbeat_.remote_state(node) == canopen::NmtState::Operational;
 }
 
 bool Master::bus_was_away() const {

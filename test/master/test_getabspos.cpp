@@ -249,7 +249,16 @@ TEST_CASE(
   for (std::size_t i = 0; i < 5; ++i)
     CHECK(p.v[i] == expected[i]);
 
-  // Node 3 stops sending (NMT stop): after 3 event timers it is lost.
+  // Node 3 stops sending (NMT stop): after 3 event timers it is lost. The
+  // test's master reconnects on its own back-off, maybe after the library,
+  // and once it sees the bus back it starts its nodes again (NMT start): the
+  // NMT stop waits for that, or the start would undo it.
+  const auto master_deadline = std::chrono::steady_clock::now() + 10s;
+  while (!world.call([&] { return world.master().bus_up(); }) &&
+         std::chrono::steady_clock::now() < master_deadline) {
+    std::this_thread::sleep_for(10ms);
+  }
+  REQUIRE(world.call([&] { return world.master().bus_up(); }));
   world.call([&] {
     world.master().nmt(canopen::NmtCommand::Stop, 3);
     return 0;

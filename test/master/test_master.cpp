@@ -104,6 +104,7 @@ TEST_CASE("state machine: to Operation enabled and back, a fault reset and read 
   const auto to = [&](cia402::DriveState s) {
     auto r = rig.run<master::Failure>([&](auto done) { rig.master->drive_to(2, s, done); });
     REQUIRE(r);
+    UNSCOPED_INFO(r->text());
     return *r;
   };
   CHECK_FALSE(to(cia402::DriveState::OperationEnabled));
@@ -113,7 +114,7 @@ TEST_CASE("state machine: to Operation enabled and back, a fault reset and read 
   CHECK_FALSE(to(cia402::DriveState::SwitchOnDisabled));
   CHECK(device.state() == cia402::DriveState::SwitchOnDisabled);
 
-  device.raise_fault(0x7305, canopen::ErrorRegister::Generic, rig.executor.now());
+  rig.robot->drive(2).raise_fault(0x7305, canopen::ErrorRegister::Generic);
   rig.executor.run_for(50ms);
   CHECK(device.state() == cia402::DriveState::Fault);
   CHECK_FALSE(to(cia402::DriveState::OperationEnabled));
@@ -209,10 +210,14 @@ TEST_CASE("homing error: no home switch, the axis runs into a limit, the others 
     CHECK_FALSE(r.axes[i].complete);
     CHECK(r.axes[i].failure.kind == FailureKind::Halted);
     CHECK_THAT(r.axes[i].failure.message, Catch::Contains("halted because node 1 (x) failed"));
-    // Halt stopped the drive: at standstill, not homed.
+    // Halt (bit 8) stopped the drive, then bit 4 fell (HomingRun::fail): the
+    // procedure is interrupted at standstill, not homed; an axis the failure
+    // reached before its homing started was never started.
     const auto* d = rig.master->image().drive(r.axes[i].node);
     CHECK_FALSE(master::statusword_homed(d->statusword, d->mode_display));
-    CHECK(rig.robot->drive(r.axes[i].node).device().controlword() & 0x0100);
+    const auto state = rig.robot->drive(r.axes[i].node).device().firmware().homing().state();
+    INFO("homing state " << emulator::to_string(state));
+    CHECK((state == emulator::HomingState::Interrupted || state == emulator::HomingState::Idle));
   }
 }
 
@@ -238,8 +243,7 @@ TEST_CASE("fault during homing: reported with 0x603F and the EMCY in words",
   Rig rig;
   REQUIRE_FALSE(rig.bring_up({1}).failure);
   rig.executor.schedule_after(800ms, [&] {
-    rig.robot->drive(1).device().raise_fault(0x7305, canopen::ErrorRegister::Generic,
-                                             rig.executor.now());
+    rig.robot->drive(1).raise_fault(0x7305, canopen::ErrorRegister::Generic);
   });
   master::HomeRequest request;
   request.node = 1;
@@ -298,6 +302,31 @@ TEST_CASE("node lost during homing: no TPDO for 3 event timers", "[master][e2e][
   const auto again = rig.home(request);
   INFO(again.failure.text());
   CHECK(again.complete);
+}
+
+TEST_CASE(
+    "every TPDO of a node lost for 0.6 s while its heartbeat says Operational: a warning, not a "
+    "lost node, and the homing completes",
+    "[master][e2e][homing][faults]") {
+  Rig rig;
+  REQUIRE_FALSE(rig.bring_up({1}).failure);
+  bool dropping = false;
+  // TPDO1..4 of node 1 (COB-IDs 0x181, 0x281, 0x381, 0x481), lost at the master only.
+  rig.recording->drop_received = [&](const canopen::Frame& f) {
+    const std::uint32_t function = f.id >> 7;
+    return dropping && (f.id & 0x7F) == 1 && (function == 3 || function == 5 || function == 7 || function == 9);
+  };
+  rig.executor.schedule_after(800ms, [&] { dropping = true; });
+  rig.executor.schedule_after(1400ms, [&] { dropping = false; });
+  master::HomeRequest request;
+  request.node = 1;
+  const auto r = rig.home(request);
+  INFO(r.failure.text());
+  CHECK(r.complete);
+  // The image judges a node silent when every monitored TPDO is overdue; it names the last one.
+  CHECK(rig.sink->contains("node 1 (x): no TPDO2 for 0.300 s, but its heartbeat comes: not lost"));
+  CHECK(rig.sink->contains("node 1 (x): TPDOs back"));
+  CHECK_FALSE(rig.sink->contains("node lost"));
 }
 
 TEST_CASE("bring-up: the 0x1018 identity of the configuration is checked, a mismatch named",

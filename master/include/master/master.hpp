@@ -112,8 +112,10 @@ struct MasterOptions {
   canopen::Duration sdo_timeout = std::chrono::milliseconds(500);
   /// An SDO transfer that times out is issued again this many times (after its
   /// abort) before the operation fails; every transfer the master makes is safe
-  /// to repeat (canopen/sdo_client.hpp says which are).
-  unsigned sdo_retries = 3;
+  /// to repeat (canopen/sdo_client.hpp says which are). 4: at 5 % frame loss
+  /// an attempt fails (request or answer lost) one time in ten, five in a row
+  /// once in 100 000 transfers; bring-up makes about 25 per drive.
+  unsigned sdo_retries = 4;
   /// Each CiA 402 state transition (and the mode change) must show in a TPDO within this.
   canopen::Duration state_timeout = std::chrono::seconds(1);
   /// After NMT start, the first TPDO1 and TPDO2 of each node must come within this.
@@ -128,9 +130,11 @@ struct MasterOptions {
   /// drives: each reacts to the loss per its 0x6007 abort connection option
   /// code (CiA 402, default quick stop). 0: no heartbeat, no consumer.
   std::uint16_t master_heartbeat_ms = 100;
-  /// The drives' consumer time of the master's heartbeat: 3 periods, so one or
-  /// two heartbeats lost on the bus are not a lost master.
-  std::uint16_t drive_heartbeat_consumer_ms = 300;
+  /// The drives' consumer time of the master's heartbeat: 5 periods, so a few
+  /// heartbeats lost on the bus are not a lost master (at 5 % frame loss three
+  /// in a row go about once in 8000 periods, which 3 periods made a drive
+  /// stop during a homing now and then; five in a row once in 3 million).
+  std::uint16_t drive_heartbeat_consumer_ms = 500;
   /// While the master's bus is away (Bus::link_state() not Up: an ipc: hub
   /// restarting) the running operations wait for it; once it has been away
   /// this long they fail (BusError, "the bus went away").
@@ -360,6 +364,10 @@ class Master {
 
   // ---- observers ---------------------------------------------------------
   const ProcessImage& image() const { return *image_; }
+  /// The bus's link as the master last saw it (it looks every kLinkPoll).
+  /// After an outage it turns true when the master has noticed the bus back
+  /// and sent NMT start again to the nodes it had started.
+  bool bus_up() const { return link_up_; }
   /// `handler` runs for every TPDO the image receives, once the image holds
   /// it (homing_trace.hpp records them). It cannot be removed: a handler that
   /// may outlive what it feeds checks that (a weak_ptr).
@@ -440,6 +448,8 @@ class Master {
   /// While the bus is away, and for a grace period after it is back, a node
   /// without TPDOs or heartbeat is not lost: the bus was.
   bool bus_was_away() const;
+  /// Whether `node`'s heartbeat came within heartbeat_consumer_ms, saying Operational.
+  bool heartbeat_alive(std::uint8_t node) const;
   /// After the bus came back: NMT start to the nodes the master had started
   /// (their 0x1029 reaction may have put them in Pre-operational); after the
   /// grace period, the nodes still silent are lost.
