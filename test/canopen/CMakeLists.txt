@@ -9,19 +9,6 @@ ds402_test(NAME test_canopen LABEL canopen
     test_canopen_decode.cpp
     test_ds402_can_tools.cpp
 
-    # transports and executors
-    test_bus.cpp
-    test_ipc.cpp
-    test_ipc_access.cpp
-    test_ipc_send_batch.cpp
-    test_reconnecting_bus.cpp
-    test_socketcan_errors.cpp
-    test_sim_bus.cpp
-    test_shared_bus.cpp
-    test_sim_executor.cpp
-    test_realtime_executor.cpp
-    test_service_driver.cpp
-
     # CiA 301: object dictionary and SDO
     test_od.cpp
     test_sdo_server.cpp
@@ -47,6 +34,24 @@ ds402_test(NAME test_canopen LABEL canopen
     # inputs the fuzzers in test/fuzz found
     test_fuzz_regressions.cpp
   LIBRARIES ds402::canopen ds402_can_tools)
+
+# Transports and executors (the canopen_io side: sockets, the ipc: hub, epoll,
+# threads) in an executable of their own: the ThreadSanitizer stage of
+# .ci/run builds and runs only this one of the canopen tests.
+ds402_test(NAME test_canopen_io LABEL canopen
+  SOURCES
+    test_bus.cpp
+    test_ipc.cpp
+    test_ipc_access.cpp
+    test_ipc_send_batch.cpp
+    test_reconnecting_bus.cpp
+    test_socketcan_errors.cpp
+    test_sim_bus.cpp
+    test_shared_bus.cpp
+    test_sim_executor.cpp
+    test_realtime_executor.cpp
+    test_service_driver.cpp
+  LIBRARIES ds402::canopen)
 
 # SocketCAN on vcan0/vcan1, for real: its own executable, because it needs a
 # kernel with CAN. .ci/vcan-tests.sh runs it inside the vcan VM; elsewhere its
