@@ -9,6 +9,13 @@ if(DS402_BUILD_TESTS)
   # and not Catch2::Catch2WithMain).
   add_library(ds402_catch_main STATIC support/catch_main.cpp)
   target_link_libraries(ds402_catch_main PUBLIC Catch2::Catch2)
+  # Catch2's runner is not ours to check and takes 36 CPU-s under ASan +
+  # UBSan at -O1 (10 s without): the sanitizer builds compile it plain, -O0.
+  # (Single-threaded code, called by the instrumented tests: nothing is hidden
+  # from ASan's interceptors or TSan's view of the tests' threads.)
+  if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=")
+    target_compile_options(ds402_catch_main PRIVATE -fno-sanitize=all -O0)
+  endif()
 
   # Helpers every test may use (support/): the capturing log sink, virtual time
   # (at), the hand-fed bus, frame matchers, and config_error_of for the

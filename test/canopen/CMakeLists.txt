@@ -57,12 +57,17 @@ ds402_test(NAME test_canopen_io LABEL canopen
 # kernel with CAN. .ci/vcan-tests.sh runs it inside the vcan VM; elsewhere its
 # main() exits 77 without vcan0 and CTest reports it as skipped, not passed.
 # It also carries the error-path tests, so their with-CAN branch runs in the VM.
-add_executable(test_socketcan test_socketcan.cpp test_socketcan_errors.cpp)
-target_link_libraries(test_socketcan PRIVATE ds402::canopen Catch2::Catch2 spdlog::spdlog fmt::fmt)
-target_include_directories(test_socketcan PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
-ds402_warnings(test_socketcan)
-add_test(NAME "socketcan: vcan0 tests" COMMAND test_socketcan)
-set_tests_properties("socketcan: vcan0 tests" PROPERTIES SKIP_RETURN_CODE 77 LABELS socketcan)
+# The sanitizer presets leave it out (DS402_BUILD_SOCKETCAN_TESTS=OFF): they
+# run where there is no vcan0, so it would only be built to be skipped.
+option(DS402_BUILD_SOCKETCAN_TESTS "Build test_socketcan (runs on a kernel with vcan0/vcan1)" ON)
+if(DS402_BUILD_SOCKETCAN_TESTS)
+  add_executable(test_socketcan test_socketcan.cpp test_socketcan_errors.cpp)
+  target_link_libraries(test_socketcan PRIVATE ds402::canopen Catch2::Catch2 spdlog::spdlog fmt::fmt)
+  target_include_directories(test_socketcan PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+  ds402_warnings(test_socketcan)
+  add_test(NAME "socketcan: vcan0 tests" COMMAND test_socketcan)
+  set_tests_properties("socketcan: vcan0 tests" PROPERTIES SKIP_RETURN_CODE 77 LABELS socketcan)
+endif()
 
 # The protocol core links no I/O: its object files need no socket, file,
 # clock or thread symbol (check_no_io_symbols.cmake; canopen_io is the
