@@ -58,6 +58,23 @@ std::uint8_t heartbeat_node_of(const cia402::RobotSettings& robot, const MasterO
 // that stalls moves some into a later window, it cannot make more); two
 // producers of one node-ID give twice as many. kTwoProducers or more in one
 // window are two devices.
+// The bus's link changes as the executor reports them (Executor::watch's
+// on_link): an outage shorter than kLinkPoll is seen too, and before the
+// first frames after it (the drives' reaction to it) are judged.
+class Master::LinkWatch final : public canopen::Service {
+ public:
+  explicit LinkWatch(Master& m) : m_(m) {}
+  void on_frame(const canopen::Frame&, canopen::TimePoint, canopen::FrameSink&) override {}
+  void on_time(canopen::TimePoint, canopen::FrameSink&) override {}
+  std::optional<canopen::TimePoint> next_deadline() const override { return std::nullopt; }
+  void on_link_change(canopen::LinkState, canopen::TimePoint, canopen::FrameSink&) override {
+    m_.look_at_link();
+  }
+
+ private:
+  Master& m_;
+};
+
 class Master::HeartbeatRate final : public canopen::Service {
  public:
   static constexpr int kWindow = 10;
@@ -215,6 +232,8 @@ Master::Master(canopen::Executor& executor, canopen::Bus& bus, cia402::RobotSett
     }
   });
   heartbeat_rate_ = std::make_unique<HeartbeatRate>(*this);
+  link_watch_ = std::make_unique<LinkWatch>(*this);
+  driver_.add(*link_watch_);
   driver_.add(nmt_);
   driver_.add(heartbeat_);
   driver_.add(*heartbeat_rate_);
@@ -761,6 +780,14 @@ void Master::listen() {
 }
 
 void Master::watch_link() {
+  look_at_link();
+  executor_.schedule_after(kLinkPoll, [this, alive = alive_] {
+    if (*alive)
+      watch_link();
+  });
+}
+
+void Master::look_at_link() {
   const bool up = bus_.link_state() == canopen::LinkState::Up;
   const canopen::TimePoint now = executor_.now();
   if (link_up_ && !up) {
@@ -784,13 +811,10 @@ void Master::watch_link() {
     last_outage_ = now - link_lost_at_;
     link_back_at_ = now;
     logger_->warn("the bus is back after {}; re-checking the drives", seconds_text(last_outage_));
+    link_up_ = true;  // before after_outage(), which sends: a report of the link from inside sees it up
     after_outage();
   }
   link_up_ = up;
-  executor_.schedule_after(kLinkPoll, [this, alive = alive_] {
-    if (*alive)
-      watch_link();
-  });
 }
 
 bool Master::heartbeat_alive(std::uint8_t node) const {

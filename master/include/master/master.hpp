@@ -388,6 +388,7 @@ class Master {
   struct Watch;
   struct NodeState;
   class HeartbeatRate;
+  class LinkWatch;
   class HomingRun;
   class BringUpRun;
   class HomeAllRun;
@@ -443,8 +444,11 @@ class Master {
   /// gone, the interface down), or after it was away since `since`, a node
   /// lost, silent or stopped is the bus that went away, not the drive: BusError.
   Failure bus_judged(Failure failure, canopen::TimePoint since = canopen::TimePoint::min()) const;
-  /// Every kLinkPoll: notices the bus going away and coming back (below).
+  /// Every kLinkPoll: look_at_link(), and the bus_away_limit judged.
   void watch_link();
+  /// Notices the bus going away and coming back: at once when the executor
+  /// reports a change of the link (LinkWatch), else at the next poll.
+  void look_at_link();
   /// While the bus is away, and for a grace period after it is back, a node
   /// without TPDOs or heartbeat is not lost: the bus was.
   bool bus_was_away() const;
@@ -480,6 +484,7 @@ class Master {
   canopen::Duration last_outage_{};
   canopen::EmcyConsumer emcy_;
   std::unique_ptr<HeartbeatRate> heartbeat_rate_;  // two producers of one node-ID's heartbeat
+  std::unique_ptr<LinkWatch> link_watch_;          // the executor's report of a link change
   std::unique_ptr<ProcessImage> image_;
   std::map<std::uint8_t, std::unique_ptr<NodeState>> nodes_;
   std::map<std::uint64_t, std::unique_ptr<Watch>> watches_;
