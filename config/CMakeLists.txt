@@ -10,6 +10,7 @@ target_sources(config PRIVATE
   src/config_error.cpp
   src/config_table.cpp
   src/data_files.cpp
+  src/read_file.cpp
 )
 
 target_link_libraries(config PUBLIC tomlplusplus::tomlplusplus ${CMAKE_DL_LIBS} PRIVATE fmt::fmt)

@@ -1,5 +1,7 @@
 #include "config/config_table.hpp"
 
+#include "config/read_file.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -30,15 +32,16 @@ toml::table parse_config_file(const std::string& path) {
                                   : std::filesystem::is_socket(status)       ? "a socket"
                                                                              : "not a file"));
   }
+  // Bounded: a huge file is refused before it is read whole.
+  std::string text;
+  std::string why;
+  if (!read_regular_file(path, kMaxConfigFileBytes, text, why)) {
+    throw ConfigError(path, 0, "", fmt::format("{}; check the path (--config) and its permissions", why));
+  }
   try {
-    return toml::parse_file(path);
+    return toml::parse(text, path);
   } catch (const toml::parse_error& e) {
     const auto& where = e.source().begin;
-    if (where.line == 0) {
-      throw ConfigError(path, 0, "",
-                        fmt::format("cannot be read ({}); check the path (--config) and its permissions",
-                                    e.description()));
-    }
     throw ConfigError(path, where.line, "", fmt::format("not valid TOML: {}", e.description()), where.column);
   }
 }

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <system_error>
 
+#include "config/read_file.hpp"
 #include "config/version.hpp"
 #include "study/study_rows.hpp"
 
@@ -118,15 +119,15 @@ HazardOptions hazard_of(const Json& j) {
   return o;
 }
 
+// A manifest or the copied robot.toml of a folder that may not be ours:
+// bounded, and refused unless a regular file.
 std::string read_file(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in)
-    throw ShardError(fmt::format("cannot read {}: a ds402-study folder holds it; was the folder copied whole?",
-                                 file.string()));
   std::string bytes;
-  std::array<char, 4096> chunk{};
-  while (in.read(chunk.data(), chunk.size()) || in.gcount() > 0)
-    bytes.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
+  std::string why;
+  if (!config::read_regular_file(file, config::kMaxConfigFileBytes, bytes, why)) {
+    throw ShardError(
+        fmt::format("{} {}: a ds402-study folder holds it; was the folder copied whole?", file.string(), why));
+  }
   return bytes;
 }
 

@@ -240,6 +240,7 @@ std::string hazard_text(const HazardResult& hazard) {
 void write_summary_json(const std::filesystem::path& file, const StudyResult& result, const PaperTableCheck& paper,
                         const HazardResult* hazard) {
   nlohmann::json j;
+  j["schema"] = "ds402-study/summary/1";  // docs/JSON.md
   j["version"] = std::string(ds402::kVersion);
   j["cycles_per_block"] = result.options.cycles;
   j["seed"] = result.options.seed;

@@ -35,6 +35,7 @@
 #include "cli/cli11.hpp"
 #include "cli/conventions.hpp"
 #include "config/data_files.hpp"
+#include "config/read_file.hpp"
 #include "config/version.hpp"
 #include "emulator/physics_config.hpp"
 #include "kinematics/config.hpp"
@@ -55,14 +56,10 @@ struct BadInput : std::runtime_error {
 };
 
 std::string read_bytes(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in)
-    throw BadInput(fmt::format("cannot read the configuration {}: give an existing robot.toml with --config",
-                               file.string()));
   std::string bytes;
-  std::array<char, 4096> chunk{};
-  while (in.read(chunk.data(), chunk.size()) || in.gcount() > 0)
-    bytes.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
+  std::string why;
+  if (!config::read_regular_file(file, config::kMaxConfigFileBytes, bytes, why))
+    throw BadInput(fmt::format("the configuration {} {}: give a robot.toml with --config", file.string(), why));
   return bytes;
 }
 

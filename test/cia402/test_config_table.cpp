@@ -1,6 +1,13 @@
+#include <stdlib.h>
+#include <sys/stat.h>
+
 #include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+#include <string>
 
 #include "config/config_table.hpp"
+#include "config/read_file.hpp"
 #include "support/config_error_of.hpp"
 
 using config::ConfigError;
@@ -91,4 +98,41 @@ TEST_CASE("config: one error type names the place, the key and what to do", "[co
   CHECK_THAT(syntax, Catch::StartsWith("bad.toml:2:") && Catch::Contains("not valid TOML"));
   const auto missing = error_of([] { config::parse_config_file("/nonexistent/robot.toml"); });
   CHECK_THAT(missing, Catch::Contains("cannot be read") && Catch::Contains("--config"));
+}
+
+TEST_CASE("config: read_regular_file refuses a directory, a FIFO, a device and a file over its limit, bounded",
+          "[config]") {
+  char dir_template[] = "/tmp/ds402-read-file-XXXXXX";
+  REQUIRE(::mkdtemp(dir_template) != nullptr);
+  const std::filesystem::path dir = dir_template;
+  std::string contents;
+  std::string why;
+
+  const auto small = dir / "robot.toml";
+  { std::ofstream(small) << "[[axis]]\nnode = 1\n"; }
+  REQUIRE(config::read_regular_file(small, 64, contents, why));
+  CHECK(contents == "[[axis]]\nnode = 1\n");
+
+  CHECK_FALSE(config::read_regular_file(dir, 64, contents, why));
+  CHECK(why == "is a directory");
+  const auto fifo = dir / "fifo";
+  REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
+  CHECK_FALSE(config::read_regular_file(fifo, 64, contents, why));  // not waited on: no writer ever comes
+  CHECK(why == "is a FIFO, not a regular file");
+  CHECK_FALSE(config::read_regular_file("/dev/zero", 64, contents, why));  // never read without end
+  CHECK(why == "is a character device, not a regular file");
+  CHECK_FALSE(config::read_regular_file(small, 8, contents, why));
+  CHECK(why == "is larger than 8 bytes (18 bytes)");
+  CHECK(contents.empty());
+  CHECK_FALSE(config::read_regular_file(dir / "missing.toml", 64, contents, why));
+  CHECK(why == "cannot be read: No such file or directory");
+
+  // The configuration reader uses it: a 5 MiB robot.toml is refused before it is parsed.
+  const auto huge = dir / "huge.toml";
+  { std::ofstream(huge) << std::string(5u << 20, '#'); }
+  const auto message = error_of([&] { config::parse_config_file(huge.string()); });
+  CHECK_THAT(message, Catch::Contains("is larger than 4 MiB (5242880 bytes)") && Catch::Contains("--config"));
+
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
 }

@@ -54,6 +54,7 @@ if command -v gnuplot > /dev/null; then
 fi
 [ -s "$work/one/timing.json" ] && [ -s "$work/merged/timing.json" ] || fail "no timing.json"
 grep -q '"wall_s"' "$work/one/summary.json" && fail "summary.json carries a wall time: it would differ from run to run"
+grep -q '"schema": *"ds402-study/summary/1"' "$work/one/summary.json" || fail "summary.json has no schema key (docs/JSON.md)"
 
 # Refusals: exit 2, the shard and what differs named, nothing written.
 refuse() {
@@ -79,10 +80,18 @@ echo "# edited" >> "$work/edited/robot.toml"
 refuse "an edited robot.toml" "was edited after the run" "$work/s0" "$work/edited" "$work/s2"
 mkdir "$work/empty"
 refuse "a folder that is not a study" "empty/manifest.json" "$work/s0" "$work/empty"
+# A folder that is not ours may hold anything: a FIFO is refused by its type, never waited on.
+mkdir "$work/fifo" && mkfifo "$work/fifo/manifest.json"
+refuse "a manifest that is a FIFO" "fifo/manifest.json is a FIFO, not a regular file" "$work/s0" "$work/fifo"
 head -n 3 "$work/s1/cycles.csv" > "$work/cut.csv" && cp -r "$work/s1" "$work/cut" && mv "$work/cut.csv" "$work/cut/cycles.csv"
 refuse "cut-off rows" "run the shard again" "$work/s0" "$work/cut" "$work/s2"
 "$study" "${opts[@]}" --shard 3/3 --out "$work/bad" > /dev/null 2> "$work/bad.err"
 [ $? -eq 2 ] && grep -q 'I = 3 is not in 0..2' "$work/bad.err" || fail "--shard 3/3 was not refused: $(cat "$work/bad.err")"
 env -u JOB_COMPLETION_INDEX -u SLURM_ARRAY_TASK_ID "$study" "${opts[@]}" --shard env/3 --out "$work/bad" > /dev/null 2> "$work/bad.err"
 [ $? -eq 2 ] && grep -q 'neither JOB_COMPLETION_INDEX' "$work/bad.err" || fail "--shard env/3 without an index was not refused: $(cat "$work/bad.err")"
+# A configuration that is a device is refused before it is read (/dev/zero never ends).
+timeout 60 "$study" --config /dev/zero --cycles 1 --out "$work/zero" > /dev/null 2> "$work/zero.err"
+rc=$?
+[ $rc -eq 2 ] && grep -q '/dev/zero is a character device, not a regular file' "$work/zero.err" ||
+  fail "--config /dev/zero exited $rc: $(cat "$work/zero.err")"
 echo "PASS"
