@@ -55,6 +55,16 @@ expect 2 emulator-seed-24 "$emulator" --seed 123456789012345678901234
 grep -q '"123456789012345678901234" is not a whole number from 0 to 18446744073709551615' \
   "$work/emulator-seed-24.err" || fail "a 24-digit --seed is not refused with the range"
 expect 2 study-seed "$study" --seed=-1
+# home-all and trajectory --home plan the homing before the bus is opened (one check for both):
+# --touch-probe needs every axis's method to have a touch-probe form (35 has none).
+sed '0,/^method = 3 /s//method = 35 /' "$config" > "$work/method35.toml"
+grep -q '^method = 35 ' "$work/method35.toml" || fail "could not make a configuration with method 35"
+for command in "home-all --touch-probe" "trajectory --home --touch-probe"; do
+  # shellcheck disable=SC2086
+  expect 2 "touch-probe-35" "$master" --config "$work/method35.toml" --bus ipc:no-hub $command
+  grep -q 'axis x is configured with method 35, which has no touch-probe form' "$work/touch-probe-35.err" ||
+    fail "$command with method 35 is not refused naming the axis: $(cat "$work/touch-probe-35.err")"
+done
 
 # ---- global options before or after the subcommand ------------------------------------------
 m=("$master" --config "$config")

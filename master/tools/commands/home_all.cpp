@@ -6,11 +6,9 @@
 #include <chrono>
 #include <memory>
 
-#include "cia402/homing_method.hpp"
 #include "cli/cli11.hpp"
 #include "commands.hpp"
 #include "homing_run.hpp"
-#include "master/homing_plan.hpp"
 
 namespace ds402_master {
 
@@ -24,52 +22,19 @@ struct HomeAllArgs {
 };
 
 int cmd_home_all(const Context& c, const HomeAllArgs& a) {
-  std::vector<std::vector<std::uint8_t>> groups;
-  try {
-    groups = master::home_groups(c.robot, a.order);
-  } catch (const std::invalid_argument& e) {
-    print_error(e.what());
+  auto planned = plan_home_all(c, a.order, a.touch_probe, a.method);
+  if (const auto* error = std::get_if<std::string>(&planned)) {
+    print_error(*error);
     return kExitBadArguments;
   }
-  if (a.method && !cia402::is_standard_homing_method(*a.method)) {
-    print_error(fmt::format(
-        "--method {} is not a CiA 402 homing method; use 1-14, 17-30, 33-35 or 37", *a.method));
-    return kExitBadArguments;
-  }
-  if (a.touch_probe && a.method) {
-    print_error("home-all --touch-probe takes each axis's configured method (3-14); leave out "
-                "--method, or home the axes one by one with `home AXIS --touch-probe --method M`");
-    return kExitBadArguments;
-  }
-  if (a.touch_probe) {
-    for (const auto& axis : c.robot.axes) {
-      if (!master::probe_geometry_for_method(axis.homing.method)) {
-        print_error(fmt::format("home-all --touch-probe: axis {} is configured with method {}, "
-                                "which has no touch-probe form; configure a switch + index "
-                                "method (3-14), or home it with `home {} --touch-probe "
-                                "--direction D`",
-                                axis.name, axis.homing.method, axis.name));
-        return kExitBadArguments;
-      }
-    }
-  }
+  const HomeAllPlan& plan = std::get<HomeAllPlan>(planned);
   Session s(c);
   const auto up = s.run<master::BringUpReport>([&](auto done) { s.master->bring_up({}, done); });
   if (!up)
     return interrupted(c);
   if (up->failure)
     return report_failure(c, up->failure, false);
-  std::vector<std::uint8_t> all;
-  for (const auto& g : groups)
-    all.insert(all.end(), g.begin(), g.end());
-  const std::optional<std::int8_t> m =
-      a.method ? std::optional<std::int8_t>(static_cast<std::int8_t>(*a.method)) : std::nullopt;
-  const auto r = run_homing<master::HomeAllReport>(c, s, all, [&](auto done) {
-    if (a.touch_probe)
-      s.master->home_all_by_touch_probe(groups, done);
-    else
-      s.master->home_all(groups, m, done);
-  });
+  const auto r = run_home_all(c, s, plan);
   if (!r)
     return interrupted(c);
   const int code = r->complete() ? kExitOk : exit_code_of(r->failure.kind, true);

@@ -1,6 +1,8 @@
 #include "homing_run.hpp"
 
 #include "cli/cli11.hpp"
+#include "cia402/homing_method.hpp"
+#include "master/homing_plan.hpp"
 
 #include <unistd.h>
 
@@ -130,6 +132,49 @@ void halt_after_signal(Session& s, const std::vector<std::uint8_t>& nodes) {
   g_interrupted.store(false);
   s.executor.run_for(200ms);
   g_interrupted.store(true);
+}
+
+std::variant<HomeAllPlan, std::string> plan_home_all(const Context& c, const std::optional<std::string>& order,
+                                                     bool touch_probe, std::optional<int> method) {
+  HomeAllPlan plan;
+  try {
+    plan.groups = master::home_groups(c.robot, order);
+  } catch (const std::invalid_argument& e) {
+    return std::string(e.what());
+  }
+  if (method && !cia402::is_standard_homing_method(*method)) {
+    return fmt::format("--method {} is not a CiA 402 homing method; use 1-14, 17-30, 33-35 or 37", *method);
+  }
+  if (touch_probe && method) {
+    return std::string(
+        "home-all --touch-probe takes each axis's configured method (3-14); leave out --method, or home the "
+        "axes one by one with `home AXIS --touch-probe --method M`");
+  }
+  if (touch_probe) {
+    for (const auto& axis : c.robot.axes) {
+      if (!master::probe_geometry_for_method(axis.homing.method)) {
+        return fmt::format(
+            "home-all --touch-probe: axis {} is configured with method {}, which has no touch-probe form; "
+            "configure a switch + index method (3-14), or home it with `home {} --touch-probe --direction D`",
+            axis.name, axis.homing.method, axis.name);
+      }
+    }
+  }
+  for (const auto& g : plan.groups)
+    plan.nodes.insert(plan.nodes.end(), g.begin(), g.end());
+  plan.touch_probe = touch_probe;
+  if (method)
+    plan.method = static_cast<std::int8_t>(*method);
+  return plan;
+}
+
+std::optional<master::HomeAllReport> run_home_all(const Context& c, Session& s, const HomeAllPlan& plan) {
+  return run_homing<master::HomeAllReport>(c, s, plan.nodes, [&](auto done) {
+    if (plan.touch_probe)
+      s.master->home_all_by_touch_probe(plan.groups, done);
+    else
+      s.master->home_all(plan.groups, plan.method, done);
+  });
 }
 
 }  // namespace ds402_master

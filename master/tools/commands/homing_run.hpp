@@ -3,8 +3,11 @@
 // display on a terminal (progress_display.hpp), halted on a signal, and its
 // report as text and JSON.
 
+#include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
+#include <variant>
 #include <vector>
 
 #include "context.hpp"
@@ -47,6 +50,22 @@ void add_trace_option(CLI::App& command, std::string& file);
 /// master/homing_trace.hpp) once the homing has ended.
 void finish_trace(const Context& c, Session& s, master::HomingTraceRecorder& trace);
 
+/// What home-all and trajectory --home run: the groups, in order (--order,
+/// else the configuration's [homing] groups), every node of them, and how.
+struct HomeAllPlan {
+  std::vector<std::vector<std::uint8_t>> groups;
+  std::vector<std::uint8_t> nodes;    ///< every node of the groups, in order
+  bool touch_probe = false;           ///< --touch-probe: each axis's method by its touch-probe form
+  std::optional<std::int8_t> method;  ///< --method for every axis; none: each axis's configured one
+};
+
+/// The plan from the command line, checked against the configuration before
+/// anything moves: the order's axis names, --method a CiA 402 method, and with
+/// --touch-probe no --method and every axis's method one with a touch-probe
+/// form. Else the message for the user (exit 2).
+std::variant<HomeAllPlan, std::string> plan_home_all(const Context& c, const std::optional<std::string>& order,
+                                                     bool touch_probe, std::optional<int> method);
+
 /// Runs `start` and, on a signal, halts the homings and gives the frames time
 /// to leave. With `c.trace`, records the homing from the bus while it runs.
 template <class Report, class Start>
@@ -66,5 +85,8 @@ std::optional<Report> run_homing(const Context& c, Session& s,
     halt_after_signal(s, nodes);
   return report;
 }
+
+/// The plan's home-all on `s`, as run_homing runs it (display, trace, halt on a signal).
+std::optional<master::HomeAllReport> run_home_all(const Context& c, Session& s, const HomeAllPlan& plan);
 
 }  // namespace ds402_master

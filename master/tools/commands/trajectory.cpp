@@ -74,13 +74,13 @@ int cmd_trajectory(const Context& configured, const TrajectoryArgs& a) {
     print_error("--touch-probe says how to home: add --home");
     return kExitBadArguments;
   }
-  std::vector<std::vector<std::uint8_t>> groups;
-  try {
-    groups = master::home_groups(c.robot, std::nullopt);
-  } catch (const std::invalid_argument& e) {
-    print_error(e.what());
+  // The methods --method / --switch-only chose are in c.robot already.
+  auto planned = plan_home_all(c, std::nullopt, a.touch_probe, std::nullopt);
+  if (const auto* error = std::get_if<std::string>(&planned)) {
+    print_error(*error);
     return kExitBadArguments;
   }
+  const HomeAllPlan& plan = std::get<HomeAllPlan>(planned);
   const kinematics::Robot robot = load_kinematics(c);
   Session s(c);
   const auto up = s.run<master::BringUpReport>([&](auto done) { s.master->bring_up({}, done); });
@@ -88,19 +88,11 @@ int cmd_trajectory(const Context& configured, const TrajectoryArgs& a) {
     return interrupted(c);
   if (up->failure)
     return report_failure(c, up->failure, false);
-  std::vector<std::uint8_t> all;
-  for (const auto& g : groups)
-    all.insert(all.end(), g.begin(), g.end());
   std::vector<master::TrajectoryReport> runs;
   json docs = json::array();
   for (int k = 1; k <= a.repeat; ++k) {
     if (a.home) {
-      const auto h = run_homing<master::HomeAllReport>(c, s, all, [&](auto done) {
-        if (a.touch_probe)
-          s.master->home_all_by_touch_probe(groups, done);
-        else
-          s.master->home_all(groups, std::nullopt, done);
-      });
+      const auto h = run_home_all(c, s, plan);
       if (!h)
         return interrupted(c);
       if (!c.json) {
