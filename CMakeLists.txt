@@ -79,6 +79,8 @@ if(DS402_INSTALL)
 
   # The examples beside the robot configuration: the demo, the vcan session,
   # the study script, the C client's source.
+  # (USE_SOURCE_PERMISSIONS: the scripts stay executable; the installed demo
+  # runs the programs of its own prefix.)
   install(DIRECTORY examples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/ds402/examples
-    PATTERN CMakeLists.txt EXCLUDE)
+    USE_SOURCE_PERMISSIONS PATTERN CMakeLists.txt EXCLUDE)
 endif()

@@ -72,6 +72,10 @@ DS402_BUS=ipc:install "$prefix/libexec/ds402/getabspos_client" "$libdir/libgetab
   > "$tmp/client.log" 2>&1 || fail "the installed C client of libgetabspos.so failed"
 grep -q "status 0 (ok)" "$tmp/client.log" || fail "GetAbsolutePosition did not return status 0"
 echo "install-check: installed home-all and GetAbsolutePosition: ok"
+DEMO_TIME_SCALE=10 "$prefix/share/ds402/examples/home-all-demo.sh" > "$tmp/demo.log" 2>&1 ||
+  fail "the installed examples/home-all-demo.sh failed"
+grep -q "^Home complete (5 axes" "$tmp/demo.log" || fail "the installed demo did not say Home complete"
+echo "install-check: the installed home-all-demo.sh: ok"
 
 # ---- external consumers: find_package(ds402 CONFIG) and pkg-config --------------------------
 cmake -S "$tmp/consumers/cmake" -B "$tmp/consumer-cmake" -DCMAKE_PREFIX_PATH="$prefix" \

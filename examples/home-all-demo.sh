@@ -16,21 +16,40 @@
 #   6. stop the emulator.
 #
 # Usage: examples/home-all-demo.sh [BUILD_DIR]      (default build/default)
+#    or: <prefix>/share/ds402/examples/home-all-demo.sh   (installed: the
+#        programs of <prefix>/bin, no BUILD_DIR)
 # Environment: DEMO_TIME_SCALE (default 1: real time) runs the drives' physics
 # that much faster; CAN timing stays real-time either way.
 set -euo pipefail
 
-root=$(cd "$(dirname "$0")/.." && pwd)
-build=$(realpath -m -- "${1:-$root/build/default}")
-config="$root/examples/robot.toml"
-emulator="$build/drive_emulator/ds402-drive-emulator"
-master="$build/master/ds402-master"
-client="$build/examples/getabspos_client"
-library="$build/master/libgetabspos.so"
+here=$(cd "$(dirname "$0")" && pwd)
+if [[ -f $here/../robot.toml && -x $here/../../../bin/ds402-master ]]; then
+  # Installed (cmake --install): <prefix>/share/ds402/examples/ is where this runs from.
+  if [[ $# -gt 0 ]]; then
+    echo "home-all-demo: installed, it runs the programs of its own prefix: give no BUILD_DIR" >&2
+    exit 2
+  fi
+  prefix=$(cd "$here/../../.." && pwd)
+  config="$prefix/share/ds402/robot.toml"
+  emulator="$prefix/bin/ds402-drive-emulator"
+  master="$prefix/bin/ds402-master"
+  client="$prefix/libexec/ds402/getabspos_client"
+  library=$(find "$prefix/lib" "$prefix/lib64" -name libgetabspos.so -print -quit 2>/dev/null || true)
+  hint="reinstall (cmake --install BUILD_DIR --prefix $prefix)"
+else
+  root=$(cd "$here/.." && pwd)
+  build=$(realpath -m -- "${1:-$root/build/default}")
+  config="$root/examples/robot.toml"
+  emulator="$build/drive_emulator/ds402-drive-emulator"
+  master="$build/master/ds402-master"
+  client="$build/examples/getabspos_client"
+  library="$build/master/libgetabspos.so"
+  hint="build first (cmake --preset default && cmake --build --preset default)"
+fi
 
 for f in "$emulator" "$master" "$client" "$library"; do
-  if [[ ! -e $f ]]; then
-    echo "home-all-demo: $f is missing: build first (cmake --preset default && cmake --build --preset default)" >&2
+  if [[ -z $f || ! -e $f ]]; then
+    echo "home-all-demo: ${f:-libgetabspos.so} is missing: $hint" >&2
     exit 2
   fi
 done
