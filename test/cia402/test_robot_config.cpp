@@ -1,6 +1,7 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <string>
 
 #include "cia402/robot_config_reader.hpp"
 #include "config/config_table.hpp"
@@ -130,4 +131,25 @@ node = 2
   CHECK(error_of("[[axis]]\nnode = 1\nvendor_id = 0\n").find("robot.toml:3: axis[0].vendor_id") == 0);
   CHECK(error_of("[[axis]]\nnode = 1\nproduct_code = 0x100000000\n").find("axis[0].product_code") !=
         std::string::npos);
+}
+
+TEST_CASE(
+    "robot config: the master's reader refuses a misspelt key in the physics tables, as the "
+    "emulator does (file:line:key)",
+    "[config]") {
+  // The master reads the same [axis.encoder_model], [axis.mechanics],
+  // [axis.home_switch] and [axis.limits] as the emulator (cia402/axis_physics),
+  // so a typo there fails ds402-master as it fails ds402-drive-emulator;
+  // [axis.firmware] is the emulator's alone (test_physics_config.cpp).
+  const std::string axis = "[[axis]]\nnode = 1\n";
+  CHECK(error_of(axis + "[axis.encoder_model]\nlines = 4000\n")
+            .find("robot.toml:4: axis[0].encoder_model.lines: unknown key") == 0);
+  CHECK(error_of(axis + "[axis.mechanics]\nbacklash_deg = 0.1\n")
+            .find("robot.toml:4: axis[0].mechanics.backlash_deg: unknown key") == 0);
+  CHECK(error_of(axis + "[axis.home_switch]\nedge = 1\n")
+            .find("robot.toml:4: axis[0].home_switch.edge: unknown key") == 0);
+  CHECK(error_of(axis + "[axis.limits]\nboth = true\n").find("robot.toml:4: axis[0].limits.both: unknown key") ==
+        0);
+  CHECK(error_of(axis + "[axis.mechanics]\nlever_radius_mm = -5\n").find("robot.toml:4: axis[0].mechanics.lever_radius_mm") ==
+        0);
 }
