@@ -87,13 +87,7 @@ void ReconnectingBus::adopt(std::unique_ptr<Bus> bus) {
 
 void ReconnectingBus::lose() {
   error_ = bus_->error() ? bus_->error() : make_error_code(BusErrc::Disconnected);
-  const BusCounters c = bus_->counters();
-  past_.tx_frames += c.tx_frames;
-  past_.rx_frames += c.rx_frames;
-  past_.tx_dropped += c.tx_dropped;
-  past_.rx_dropped += c.rx_dropped;
-  past_.rx_filtered += c.rx_filtered;
-  past_.error_frames += c.error_frames;
+  past_ += bus_->counters();
   (void)::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, bus_->fd(), nullptr);
   bus_.reset();
   lost_at_ = std::chrono::steady_clock::now();
@@ -217,15 +211,8 @@ std::error_code ReconnectingBus::set_error_frames(bool on) {
 BusCounters ReconnectingBus::counters() const {
   BusCounters c = past_;
   c.tx_dropped += refused_;
-  if (bus_) {
-    const BusCounters now = bus_->counters();
-    c.tx_frames += now.tx_frames;
-    c.rx_frames += now.rx_frames;
-    c.tx_dropped += now.tx_dropped;
-    c.rx_dropped += now.rx_dropped;
-    c.rx_filtered += now.rx_filtered;
-    c.error_frames += now.error_frames;
-  }
+  if (bus_)
+    c += bus_->counters();
   return c;
 }
 

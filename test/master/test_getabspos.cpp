@@ -207,14 +207,17 @@ TEST_CASE(
     });
   };
   std::array<double, 5> expected{};
-  const auto settle = std::chrono::steady_clock::now() + 5s;
-  do {
-    std::this_thread::yield();
-    p = call(get);
-    expected = drive_degrees();
-  } while (
-      (p.status != GETABSPOS_OK || !std::equal(expected.begin(), expected.end(), p.v.begin())) &&
-      std::chrono::steady_clock::now() < settle);
+  // Calls until the library answers OK with what the drives hold, or `limit` passed.
+  const auto until_it_agrees = [&](std::chrono::seconds limit) {
+    const auto give_up = std::chrono::steady_clock::now() + limit;
+    do {
+      std::this_thread::yield();
+      p = call(get);
+      expected = drive_degrees();
+    } while ((p.status != GETABSPOS_OK || !std::equal(expected.begin(), expected.end(), p.v.begin())) &&
+             std::chrono::steady_clock::now() < give_up);
+  };
+  until_it_agrees(5s);
   REQUIRE(p.status == GETABSPOS_OK);
   CHECK(p.v[5] == 0.0);  // c: the robot has five axes
   for (std::size_t i = 0; i < 5; ++i) {
@@ -237,14 +240,7 @@ TEST_CASE(
   } while (p.status != GETABSPOS_BUS_DOWN && std::chrono::steady_clock::now() < down_deadline);
   CHECK(p.status == GETABSPOS_BUS_DOWN);
   world.start_hub();
-  const auto back_deadline = std::chrono::steady_clock::now() + 10s;
-  do {
-    std::this_thread::yield();
-    p = call(get);
-    expected = drive_degrees();
-  } while (
-      (p.status != GETABSPOS_OK || !std::equal(expected.begin(), expected.end(), p.v.begin())) &&
-      std::chrono::steady_clock::now() < back_deadline);
+  until_it_agrees(10s);
   CHECK(p.status == GETABSPOS_OK);
   for (std::size_t i = 0; i < 5; ++i)
     CHECK(p.v[i] == expected[i]);

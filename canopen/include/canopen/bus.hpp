@@ -48,6 +48,17 @@ struct BusCounters {
   std::uint64_t rx_dropped = 0;  ///< frames lost before receive() (overrun, hub queue full)
   std::uint64_t rx_filtered = 0; ///< frames received but rejected by the filters
   std::uint64_t error_frames = 0;
+
+  /// Adds another endpoint's counts (a ReconnectingBus sums its endpoints').
+  BusCounters& operator+=(const BusCounters& o) {
+    tx_frames += o.tx_frames;
+    rx_frames += o.rx_frames;
+    tx_dropped += o.tx_dropped;
+    rx_dropped += o.rx_dropped;
+    rx_filtered += o.rx_filtered;
+    error_frames += o.error_frames;
+    return *this;
+  }
 };
 
 /// Whether an endpoint can carry frames, in the transports' own words (not a
