@@ -158,19 +158,18 @@ set_tests_properties("e2e: ipc: unsafe socket folders and an impostor hub are re
   TIMEOUT 120)
 
 # 127 axes (every node-ID) homed over ipc:, the emulator's nodes on one shared
-# connection to the hub, in groups of 16 (see the script). Disabled: on the
-# 2-core development machine, loaded by other builds (load average 13-15), the
-# emulator's 127 drives (about 20 % of a core when idle: 127 control cycles per
-# millisecond) fall behind by 0.5 s and more, and the master's SDO time-outs
-# (0.5 s, 4 attempts) end the bring-up (exit 4) or the homing (exit 5). Run it
-# by hand: bash test/e2e/master_127_axes.sh build/default/master/ds402-master
-# build/default/drive_emulator/ds402-drive-emulator.
+# connection to the hub, in groups of 16 (see the script). ~42 s wall time on
+# the 2-core development machine, quiet or with six busy processes beside it
+# (the drives at rest sleep between inputs, issue 18). Skipped in the
+# sanitizer builds: 127 instrumented drives are a throughput test of the
+# sanitizer, not of the bus.
 add_test(NAME "e2e: ds402-master homes 127 axes over ipc:, the emulator's nodes on one connection"
   COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/master_127_axes.sh $<TARGET_FILE:ds402-master>
     $<TARGET_FILE:ds402-drive-emulator>)
 set_tests_properties("e2e: ds402-master homes 127 axes over ipc:, the emulator's nodes on one connection" PROPERTIES
   LABELS e2e
-  DISABLED TRUE
+  ENVIRONMENT "DS402_SANITIZED=${ds402_sanitized}"
+  SKIP_RETURN_CODE 77
   TIMEOUT 400)
 
 # The command-line conventions of every program (cli/conventions.hpp): --version,

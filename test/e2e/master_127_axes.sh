@@ -19,6 +19,10 @@ set -u
 
 master=${1:?usage: master_127_axes.sh ds402-master ds402-drive-emulator}
 emulator=${2:?missing ds402-drive-emulator}
+if [ -n "${DS402_SANITIZED:-}" ]; then
+  echo "skipped: a sanitizer build (${DS402_SANITIZED}); 127 axes are homed in the default build"
+  exit 77
+fi
 fail_files="*.err"
 . "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
