@@ -101,6 +101,11 @@ struct Client {
   // every accept) made a flood of connections cost gigabytes.
   std::deque<Slot> queue;
   bool closed = false;     // hung up or thrown out; removed at the end of the round
+  // Its peer has gone (a write failed with EPIPE / ECONNRESET): nothing more is
+  // queued or written for it, but the packets it wrote before it left may
+  // still wait in the socket; they are read as usual, and the end of the
+  // stream closes it (read_from).
+  bool hung_up = false;
   bool blocked = false;    // its socket is full: wait for EPOLLOUT before writing again
   bool out_armed = false;  // EPOLLOUT is in its epoll event mask
   std::uint64_t frames_in = 0;
@@ -579,7 +584,7 @@ void IpcHub::Impl::read_from(Client& c) {
 void IpcHub::Impl::deliver(const Client& sender, const std::uint8_t* bytes, std::size_t size) {
   for (auto& up : clients) {
     Client& r = *up;
-    if (&r == &sender || r.closed) continue;
+    if (&r == &sender || r.closed || r.hung_up) continue;
     if (r.queue.size() >= options.queue_limit) {
       drop(r);
       continue;
@@ -624,9 +629,16 @@ void IpcHub::Impl::flush(Client& c) {
         return;
       }
       const int error = errno;
-      const auto level =
-          (error == EPIPE || error == ECONNRESET) ? spdlog::level::info : spdlog::level::warn;
-      close_client(c, level, fmt::format("write failed: {}", errno_text(error)));
+      if (error == EPIPE || error == ECONNRESET) {
+        // The client has left. Closing it now would throw away what it wrote
+        // before it went that is still unread here: those frames are part of
+        // the bus. Stop writing to it and read on to the end of its stream.
+        c.hung_up = true;
+        c.blocked = false;
+        c.queue.clear();
+        return;
+      }
+      close_client(c, spdlog::level::warn, fmt::format("write failed: {}", errno_text(error)));
       return;
     }
     const auto done = static_cast<std::size_t>(sent);
@@ -750,7 +762,7 @@ IpcHubStats IpcHub::stats() const {
   s.refused_full = impl_->refused_full.total;
   s.refused_peers = impl_->refused_peers.total;
   for (const auto& c : impl_->clients) {
-    if (c->closed) continue;
+    if (c->closed || c->hung_up) continue;
     s.clients.push_back({c->id, c->pid, c->frames_in, c->frames_out, c->dropped, c->queue.size()});
   }
   return s;

@@ -417,6 +417,11 @@ TEST_CASE("ipc: the last frames of a client that exits with frames unread are de
     REQUIRE_FALSE(send_waiting(*leaving, numbered(1, n)));
   }
   leaving.reset();
+  // A frame for `leaving` after it left: the hub's write to it fails (EPIPE)
+  // while its last frames may still be unread there; the hub then stops
+  // writing to it and reads on (it used to close it and lose them: one run in
+  // twenty under load).
+  REQUIRE_FALSE(send_waiting(*a, numbered(0, 3)));
   const auto got = receive_n(*a, kFrames);
   REQUIRE(got.size() == kFrames);
   for (std::uint32_t n = 0; n < kFrames; ++n) REQUIRE(number_of(got[n]) == n);
