@@ -226,6 +226,85 @@ double AxisPhysics::degrees_of_travel(double micrometres) const {
   return micrometres * kMetresPerMicrometre / (mechanics.lever_radius_mm / 1000.0) / kRadPerDeg;
 }
 
+namespace {
+
+std::vector<std::int8_t> read_methods(ConfigTable& t, std::string_view key) {
+  std::vector<std::int8_t> methods;
+  const toml::node* node = t.raw().get(key);
+  t.ignore(key);
+  if (node == nullptr) return methods;
+  const auto* array = node->as_array();
+  if (array == nullptr || array->empty()) {
+    t.fail(key, "must be a non-empty array of homing methods, e.g. [3, 5, 19, 21, 35, 37]");
+  }
+  for (const auto& element : *array) {
+    const auto* value = element.as_integer();
+    if (value == nullptr || value->get() < 1 || value->get() > 127 ||
+        !is_standard_homing_method(static_cast<int>(value->get()))) {
+      t.fail(key, fmt::format("{} is not a CiA 402 homing method; allowed: {}",
+                              value != nullptr ? std::to_string(value->get()) : std::string("a non-integer"),
+                              homing_method_ranges()));
+    }
+    const auto method = static_cast<std::int8_t>(value->get());
+    if (std::find(methods.begin(), methods.end(), method) != methods.end()) {
+      t.fail(key, fmt::format("homing method {} is listed twice", value->get()));
+    }
+    methods.push_back(method);
+  }
+  return methods;
+}
+
+void read_firmware(ConfigTable& axis_table, const AxisSettings& s, AxisPhysics& p) {
+  auto t = axis_table.table("firmware");
+  if (!t) return;
+  constexpr std::int64_t kU32Max = 0xFFFF'FFFF;
+  constexpr std::int64_t kI32Max = 0x7FFF'FFFF;
+  FirmwareSettings& f = p.firmware;
+  const auto integer = [&](std::string_view key, std::int64_t min, std::int64_t max) -> std::optional<std::int64_t> {
+    if (!t->contains(key)) return std::nullopt;
+    return t->integer(key, 0, min, max);
+  };
+  const auto u32 = [&](std::string_view key, std::int64_t min) -> std::optional<std::uint32_t> {
+    if (const auto v = integer(key, min, kU32Max)) return static_cast<std::uint32_t>(*v);
+    return std::nullopt;
+  };
+  const auto number = [&](std::string_view key, double min, double max) -> std::optional<double> {
+    if (!t->contains(key)) return std::nullopt;
+    return t->number(key, 0.0, min, max);
+  };
+  const auto choice = [&](std::string_view key,
+                          const std::vector<std::string_view>& allowed) -> std::optional<std::string> {
+    if (!t->contains(key)) return std::nullopt;
+    return t->choice(key, std::string(allowed.front()), allowed);
+  };
+  f.cycle_period_us = integer("cycle_period_us", 50, 100'000);
+  f.attained_reporting = choice("attained_reporting", {"at_standstill", "at_latch"});
+  f.home_offset_convention = choice("home_offset_convention", {"home_reads_offset", "home_reads_negated_offset"});
+  f.index_search_distance_counts = integer("index_search_distance_counts", 0, kI32Max);
+  f.switch_search_travel_counts = integer("switch_search_travel_counts", 1, kI32Max);
+  // At most half the index spacing: a margin beyond it would skip the pulse it is meant to wait for.
+  f.index_margin_counts = integer("index_margin_counts", 0, s.counts_per_motor_revolution() / 2);
+  f.error_deceleration = number("error_deceleration", 0.0, static_cast<double>(kU32Max));
+  if (t->contains("supported_homing_methods")) f.supported_homing_methods = read_methods(*t, "supported_homing_methods");
+  f.following_error_window_counts = u32("following_error_window_counts", 1);
+  if (const auto v = integer("following_error_time_out_ms", 0, 0xFFFF)) {
+    f.following_error_time_out_ms = static_cast<std::uint32_t>(*v);
+  }
+  f.position_window_counts = u32("position_window_counts", 0);
+  f.max_profile_velocity = u32("max_profile_velocity", 1);
+  f.profile_velocity = u32("profile_velocity", 1);
+  f.profile_acceleration = u32("profile_acceleration", 1);
+  f.profile_deceleration = u32("profile_deceleration", 1);
+  f.quick_stop_deceleration = u32("quick_stop_deceleration", 1);
+  f.coast_deceleration = number("coast_deceleration", 1.0, 1e12);
+  f.limit_switch_reaction = choice("limit_switch_reaction", {"stop_and_block", "fault"});
+  f.csp_trigger = choice("csp_trigger", {"sync", "control_cycle"});
+  f.tpdo3 = choice("tpdo3", {"digital_inputs", "touch_probe_1"});
+  t->finish();
+}
+
+}  // namespace
+
 AxisPhysics read_axis_physics(ConfigTable& axis_table, const AxisSettings& settings) {
   AxisPhysics p;
   // Order matters: the home switch's defaults depend on the index angle, the
@@ -234,6 +313,7 @@ AxisPhysics read_axis_physics(ConfigTable& axis_table, const AxisSettings& setti
   read_mechanics(axis_table, settings, p);
   read_limits(axis_table, settings, p);
   read_home_switch(axis_table, settings, p);
+  read_firmware(axis_table, settings, p);
   return p;
 }
 

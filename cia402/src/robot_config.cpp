@@ -74,7 +74,6 @@ AxisSettings read_axis(ConfigTable& t, std::size_t position) {
   if (auto homing = t.table("homing")) a.homing = read_homing(*homing, a.homing);
   // After [axis.homing]: the home switch's default geometry is the method's.
   a.physics = read_axis_physics(t, a);
-  t.ignore("firmware");
   t.finish();
   return a;
 }

@@ -18,7 +18,6 @@ using config::ConfigTable;
 
 constexpr double kRadPerDeg = std::numbers::pi / 180.0;
 constexpr double kMetresPerMicrometre = 1e-6;
-constexpr std::int64_t kU32Max = 0xFFFF'FFFF;
 
 // The configuration's units (cia402/axis_physics.hpp) in the model's SI.
 SwitchConfig switch_config(const cia402::SwitchSettings& s) {
@@ -35,72 +34,43 @@ LimitSwitchConfig limit_config(const cia402::LimitSwitchSettings& l) {
   return LimitSwitchConfig{l.present, l.position_deg * kRadPerDeg, switch_config(l.sw)};
 }
 
-std::vector<std::int8_t> read_methods(ConfigTable& t, std::string_view key) {
-  std::vector<std::int8_t> methods;
-  const toml::node* node = t.raw().get(key);
-  t.ignore(key);
-  if (node == nullptr) return methods;
-  const auto* array = node->as_array();
-  if (array == nullptr || array->empty()) {
-    t.fail(key, "must be a non-empty array of homing methods, e.g. [3, 5, 19, 21, 35, 37]");
-  }
-  for (const auto& element : *array) {
-    const auto* value = element.as_integer();
-    if (value == nullptr || value->get() < 1 || value->get() > 127 ||
-        !cia402::is_standard_homing_method(static_cast<int>(value->get()))) {
-      t.fail(key, fmt::format("{} is not a CiA 402 homing method; allowed: {}",
-                              value != nullptr ? std::to_string(value->get()) : std::string("a non-integer"),
-                              cia402::homing_method_ranges()));
-    }
-    const auto method = static_cast<std::int8_t>(value->get());
-    if (std::find(methods.begin(), methods.end(), method) != methods.end()) {
-      t.fail(key, fmt::format("homing method {} is listed twice", value->get()));
-    }
-    methods.push_back(method);
-  }
-  return methods;
+template <typename T, typename U>
+void apply(const std::optional<U>& configured, T& parameter) {
+  if (configured) parameter = static_cast<T>(*configured);
 }
 
-template <typename T>
-T unsigned_parameter(ConfigTable& t, std::string_view key, T fallback, std::int64_t min, std::int64_t max) {
-  return static_cast<T>(t.integer(key, static_cast<std::int64_t>(fallback), min, max));
-}
-
-void read_firmware(ConfigTable& t, DeviceConfig& d) {
+// [axis.firmware] as read and checked by cia402::read_axis_physics.
+void apply_firmware(const cia402::FirmwareSettings& f, DeviceConfig& d) {
   HomingConfig& h = d.firmware.homing;
-  const std::int64_t cycle_us = t.integer("cycle_period_us", 1000, 50, 100'000);
-  d.firmware.cycle_period = std::chrono::microseconds(cycle_us);
-
-  const std::string attained = t.choice("attained_reporting", "at_standstill", {"at_standstill", "at_latch"});
-  h.attained_reporting = attained == "at_latch" ? AttainedReporting::AtLatch : AttainedReporting::AtStandstill;
-  const std::string convention = t.choice("home_offset_convention", "home_reads_offset",
-                                          {"home_reads_offset", "home_reads_negated_offset"});
-  h.offset_convention = convention == "home_reads_negated_offset" ? HomeOffsetConvention::HomeReadsNegatedOffset
-                                                                  : HomeOffsetConvention::HomeReadsOffset;
-  h.index_search_distance = t.integer("index_search_distance_counts", 0, 0, 0x7FFF'FFFF);
-  h.switch_search_travel = t.integer("switch_search_travel_counts", h.switch_search_travel, 1, 0x7FFF'FFFF);
-  h.index_margin = t.integer("index_margin_counts", h.index_margin, 0, h.index_period / 2);
-  h.error_deceleration = t.number("error_deceleration", 0.0, 0.0, static_cast<double>(kU32Max));
-  h.supported_methods = read_methods(t, "supported_homing_methods");
-
-  d.following_error_window = unsigned_parameter(t, "following_error_window_counts", d.following_error_window, 1, kU32Max);
-  d.following_error_time_out_ms =
-      unsigned_parameter(t, "following_error_time_out_ms", d.following_error_time_out_ms, 0, 0xFFFF);
-  d.position_window = unsigned_parameter(t, "position_window_counts", d.position_window, 0, kU32Max);
-  d.max_profile_velocity = unsigned_parameter(t, "max_profile_velocity", d.max_profile_velocity, 1, kU32Max);
-  d.profile_velocity = unsigned_parameter(t, "profile_velocity", d.profile_velocity, 1, kU32Max);
-  d.profile_acceleration = unsigned_parameter(t, "profile_acceleration", d.profile_acceleration, 1, kU32Max);
-  d.profile_deceleration = unsigned_parameter(t, "profile_deceleration", d.profile_deceleration, 1, kU32Max);
-  d.quick_stop_deceleration =
-      unsigned_parameter(t, "quick_stop_deceleration", d.quick_stop_deceleration, 1, kU32Max);
-  d.coast_deceleration = t.number("coast_deceleration", d.coast_deceleration, 1.0, 1e12);
-
-  const std::string limit = t.choice("limit_switch_reaction", "stop_and_block", {"stop_and_block", "fault"});
-  d.limit_switch_reaction = limit == "fault" ? LimitSwitchReaction::Fault : LimitSwitchReaction::StopAndBlock;
-  const std::string csp = t.choice("csp_trigger", "sync", {"sync", "control_cycle"});
-  d.csp_trigger = csp == "control_cycle" ? CspTrigger::ControlCycle : CspTrigger::Sync;
-  const std::string tpdo3 = t.choice("tpdo3", "digital_inputs", {"digital_inputs", "touch_probe_1"});
-  d.pdo.tpdo3 = tpdo3 == "touch_probe_1" ? Tpdo3Content::TouchProbe1 : Tpdo3Content::DigitalInputs;
+  if (f.cycle_period_us) d.firmware.cycle_period = std::chrono::microseconds(*f.cycle_period_us);
+  if (f.attained_reporting) {
+    h.attained_reporting = *f.attained_reporting == "at_latch" ? AttainedReporting::AtLatch : AttainedReporting::AtStandstill;
+  }
+  if (f.home_offset_convention) {
+    h.offset_convention = *f.home_offset_convention == "home_reads_negated_offset"
+                              ? HomeOffsetConvention::HomeReadsNegatedOffset
+                              : HomeOffsetConvention::HomeReadsOffset;
+  }
+  apply(f.index_search_distance_counts, h.index_search_distance);
+  apply(f.switch_search_travel_counts, h.switch_search_travel);
+  apply(f.index_margin_counts, h.index_margin);
+  apply(f.error_deceleration, h.error_deceleration);
+  apply(f.supported_homing_methods, h.supported_methods);
+  apply(f.following_error_window_counts, d.following_error_window);
+  apply(f.following_error_time_out_ms, d.following_error_time_out_ms);
+  apply(f.position_window_counts, d.position_window);
+  apply(f.max_profile_velocity, d.max_profile_velocity);
+  apply(f.profile_velocity, d.profile_velocity);
+  apply(f.profile_acceleration, d.profile_acceleration);
+  apply(f.profile_deceleration, d.profile_deceleration);
+  apply(f.quick_stop_deceleration, d.quick_stop_deceleration);
+  apply(f.coast_deceleration, d.coast_deceleration);
+  if (f.limit_switch_reaction) {
+    d.limit_switch_reaction =
+        *f.limit_switch_reaction == "fault" ? LimitSwitchReaction::Fault : LimitSwitchReaction::StopAndBlock;
+  }
+  if (f.csp_trigger) d.csp_trigger = *f.csp_trigger == "control_cycle" ? CspTrigger::ControlCycle : CspTrigger::Sync;
+  if (f.tpdo3) d.pdo.tpdo3 = *f.tpdo3 == "touch_probe_1" ? Tpdo3Content::TouchProbe1 : Tpdo3Content::DigitalInputs;
 }
 
 }  // namespace
@@ -135,7 +105,7 @@ AxisConfig load_axis_physics(ConfigTable& axis_table, const cia402::AxisSettings
   return c;
 }
 
-DeviceConfig load_device_config(ConfigTable& axis_table, const cia402::AxisSettings& settings, AxisConfig& physics) {
+DeviceConfig load_device_config(const cia402::AxisSettings& settings, AxisConfig& physics) {
   DeviceConfig d;
   d.node_id = settings.node;
   d.identity.serial_number = settings.node;
@@ -149,17 +119,14 @@ DeviceConfig load_device_config(ConfigTable& axis_table, const cia402::AxisSetti
   d.homing_zero_speed = settings.homing.zero_search_speed;
   d.homing_acceleration = settings.homing.acceleration;
   d.home_offset = cia402::home_offset_for(settings, settings.homing.method);
-  if (auto t = axis_table.table("firmware")) {
-    read_firmware(*t, d);
-    t->finish();
-  }
+  apply_firmware(settings.physics.firmware, d);
   physics.following_error_window_counts = static_cast<double>(d.following_error_window);
   return d;
 }
 
 DriveSetup load_drive_setup(ConfigTable& axis_table, const cia402::AxisSettings& settings) {
   DriveSetup setup{settings, load_axis_physics(axis_table, settings), {}};
-  setup.device = load_device_config(axis_table, settings, setup.axis);
+  setup.device = load_device_config(settings, setup.axis);
   return setup;
 }
 

@@ -37,8 +37,8 @@ speed_switch = 40000
 home_offset = -100
 [axis.home_switch]  # physics: read into AxisSettings::physics (cia402/axis_physics.hpp)
 edge_deg = -3.0
-[axis.firmware]     # the emulator's alone: skipped here
-anything = true
+[axis.firmware]     # checked here, acted on by the emulator only
+cycle_period_us = 500
 
 [[axis]]
 node = 2
@@ -138,10 +138,26 @@ TEST_CASE(
     "emulator does (file:line:key)",
     "[config]") {
   // The master reads the same [axis.encoder_model], [axis.mechanics],
-  // [axis.home_switch] and [axis.limits] as the emulator (cia402/axis_physics),
-  // so a typo there fails ds402-master as it fails ds402-drive-emulator;
-  // [axis.firmware] is the emulator's alone (test_physics_config.cpp).
+  // [axis.home_switch], [axis.limits] and [axis.firmware] as the emulator
+  // (cia402/axis_physics), so a typo there fails ds402-master as it fails
+  // ds402-drive-emulator (the emulator's use of [axis.firmware]:
+  // test_physics_config.cpp).
   const std::string axis = "[[axis]]\nnode = 1\n";
+  CHECK(error_of(axis + "[axis.firmware]\ncycle_period = 500\n")
+            .find("robot.toml:4: axis[0].firmware.cycle_period: unknown key") == 0);
+  CHECK(error_of(axis + "[axis.firmware]\ncycle_period_us = 10\n")
+            .find("robot.toml:4: axis[0].firmware.cycle_period_us") == 0);
+  CHECK(error_of(axis + "[axis.firmware]\ntpdo3 = \"touch_probe\"\n").find("robot.toml:4: axis[0].firmware.tpdo3") ==
+        0);
+  CHECK(error_of(axis + "[axis.firmware]\nsupported_homing_methods = [3, 36]\n")
+            .find("robot.toml:4: axis[0].firmware.supported_homing_methods") == 0);
+  // Half the index spacing of the paper's encoder (16000 counts a turn) at most.
+  CHECK(error_of(axis + "[axis.firmware]\nindex_margin_counts = 8001\n")
+            .find("robot.toml:4: axis[0].firmware.index_margin_counts") == 0);
+  const auto firmware = parse(axis + "[axis.firmware]\ncycle_period_us = 250\ncsp_trigger = \"control_cycle\"\n");
+  CHECK(firmware.axes[0].physics.firmware.cycle_period_us == 250);
+  CHECK(firmware.axes[0].physics.firmware.csp_trigger == "control_cycle");
+  CHECK_FALSE(firmware.axes[0].physics.firmware.tpdo3);
   CHECK(error_of(axis + "[axis.encoder_model]\nlines = 4000\n")
             .find("robot.toml:4: axis[0].encoder_model.lines: unknown key") == 0);
   CHECK(error_of(axis + "[axis.mechanics]\nbacklash_deg = 0.1\n")

@@ -1,16 +1,17 @@
 #pragma once
 // The physical description of one axis in the robot configuration file, in the
-// file's own units: the sub-tables of an [[axis]] listed in kPhysicsTables
-// except [axis.firmware] (which only the drive reads). Both the emulator,
-// which models these parts (emulator/physics_config.hpp turns them into SI),
-// and the master, which needs the nominal switch edges to know what a homing
-// finds (cia402/homing_geometry.hpp), read them through the one reader here.
+// file's own units: the sub-tables of an [[axis]] listed in kPhysicsTables.
+// Both the emulator, which models these parts (emulator/physics_config.hpp
+// turns them into SI), and the master, which needs the nominal switch edges to
+// know what a homing finds (cia402/homing_geometry.hpp), read them through the
+// one reader here, so a file one program refuses the other refuses too.
 //
 //   [axis.encoder_model]    index pulse: present, motor angle, width
 //   [axis.mechanics]        power-on position, switch lever radius
 //   [axis.home_switch]      technology, geometry and edges, imperfections, wiring
 //   [axis.limits.negative]  limit switches: position, technology, imperfections
 //   [axis.limits.positive]
+//   [axis.firmware]         the emulated drive's own parameters (only the emulator acts on them)
 //
 // Every key is optional; an absent key (or table) takes the paper's default
 // (docs/ARCHITECTURE.md, "The physical model"). Angles are output-shaft degrees
@@ -21,7 +22,9 @@
 #include <cstdint>
 #include <numbers>
 #include <optional>
+#include <string>
 #include <string_view>
+#include <vector>
 
 #include "cia402/homing_method.hpp"
 
@@ -112,19 +115,49 @@ struct LimitSwitchSettings {
   SwitchSettings sw{};
 };
 
+/// [axis.firmware]: the emulated drive's parameters and behaviours, in the
+/// file's words and units. Only the emulator acts on them
+/// (emulator/physics_config.cpp); the master reads them so that a misspelt key
+/// or a value out of range fails it with the emulator's message. Each one
+/// unset keeps the drive's default (examples/robot.toml lists them).
+struct FirmwareSettings {
+  std::optional<std::int64_t> cycle_period_us;
+  /// The choices, as the configuration's words (checked against the allowed ones here):
+  std::optional<std::string> attained_reporting;      ///< "at_standstill" | "at_latch"
+  std::optional<std::string> home_offset_convention;  ///< "home_reads_offset" | "home_reads_negated_offset"
+  std::optional<std::string> limit_switch_reaction;   ///< "stop_and_block" | "fault"
+  std::optional<std::string> csp_trigger;             ///< "sync" | "control_cycle"
+  std::optional<std::string> tpdo3;                   ///< "digital_inputs" | "touch_probe_1"
+  std::optional<std::int64_t> index_search_distance_counts;
+  std::optional<std::int64_t> switch_search_travel_counts;
+  std::optional<std::int64_t> index_margin_counts;
+  std::optional<double> error_deceleration;
+  std::optional<std::vector<std::int8_t>> supported_homing_methods;
+  std::optional<std::uint32_t> following_error_window_counts;
+  std::optional<std::uint32_t> following_error_time_out_ms;
+  std::optional<std::uint32_t> position_window_counts;
+  std::optional<std::uint32_t> max_profile_velocity;
+  std::optional<std::uint32_t> profile_velocity;
+  std::optional<std::uint32_t> profile_acceleration;
+  std::optional<std::uint32_t> profile_deceleration;
+  std::optional<std::uint32_t> quick_stop_deceleration;
+  std::optional<double> coast_deceleration;
+};
+
 struct AxisPhysics {
   EncoderModelSettings encoder{};
   MechanicsSettings mechanics{};
   HomeSwitchSettings home_switch{};
   LimitSwitchSettings negative_limit{true, -170.0, {}};
   LimitSwitchSettings positive_limit{true, 170.0, {}};
+  FirmwareSettings firmware{};
 
   /// A switch travel at the lever (µm) as an output angle (degrees).
   double degrees_of_travel(double micrometres) const;
 };
 
-/// Reads [axis.encoder_model], [axis.mechanics], [axis.limits] and
-/// [axis.home_switch] of one [[axis]] table (`axis_table`; its own keys are not
+/// Reads [axis.encoder_model], [axis.mechanics], [axis.limits],
+/// [axis.home_switch] and [axis.firmware] of one [[axis]] table (`axis_table`; its own keys are not
 /// touched and its finish() is not called) on top of `settings`'s encoder,
 /// gear ratio, travel and configured homing method (the home switch's default
 /// geometry). Each sub-table's unknown keys are errors. Absent edges take the

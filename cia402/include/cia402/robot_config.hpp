@@ -77,9 +77,9 @@ struct RobotSettings {
   const AxisSettings* axis_by_node(std::uint8_t node) const;
 };
 
-/// The sub-tables of an [[axis]] that describe the emulated physics. This reader
-/// reads all but "firmware" into AxisSettings::physics (cia402/axis_physics.hpp);
-/// [axis.firmware] only the emulator reads.
+/// The sub-tables of an [[axis]] that describe the emulated drive. This reader
+/// reads them all into AxisSettings::physics (cia402/axis_physics.hpp); only
+/// the emulator acts on [axis.firmware].
 inline constexpr std::array<std::string_view, 5> kPhysicsTables = {"encoder_model", "home_switch", "limits",
                                                                    "mechanics", "firmware"};
 

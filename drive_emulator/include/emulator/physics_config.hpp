@@ -67,15 +67,15 @@ struct RobotSetup {
 /// `axis_table`'s "mechanics"; the hard stops are the travel ends.
 AxisConfig load_axis_physics(config::ConfigTable& axis_table, const cia402::AxisSettings& settings);
 
-/// Reads [axis.firmware] into the device's configuration: node-ID, identity
-/// (serial number = node-ID), the homing engine's index period (from the
-/// encoder) and choices, the drive's stored homing parameters from
-/// `settings.homing`, and the parameter defaults. Also sets
-/// `physics.following_error_window_counts` to 0x6065's default, so the axis
+/// The device's configuration: node-ID, identity (serial number = node-ID),
+/// the homing engine's index period (from the encoder), the drive's stored
+/// homing parameters from `settings.homing`, and [axis.firmware]
+/// (`settings.physics.firmware`, read and checked with the other physics
+/// tables) over the parameter defaults. Also sets
+/// `physics.following_error_window_counts` to 0x6065's value, so the axis
 /// model's blocked detection (used by homing) and the device's following
-/// error supervision use one window. Throws config::ConfigError.
-DeviceConfig load_device_config(config::ConfigTable& axis_table, const cia402::AxisSettings& settings,
-                                AxisConfig& physics);
+/// error supervision use one window.
+DeviceConfig load_device_config(const cia402::AxisSettings& settings, AxisConfig& physics);
 
 /// Both of the above.
 DriveSetup load_drive_setup(config::ConfigTable& axis_table, const cia402::AxisSettings& settings);
