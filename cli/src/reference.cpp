@@ -39,6 +39,27 @@ std::vector<std::string> switches(const CLI::Option& o) {
 /// Flags (add_flag: expected(0)) take no value; options take at least one.
 bool takes_value(const CLI::Option& o) { return o.get_items_expected_max() != 0; }
 
+/// The words an option takes when they are a fixed set: CLI11 writes such a set
+/// into the type name as "{a,b,c}" (CLI::IsMember, or a type_name given so).
+std::vector<std::string> value_words(const CLI::Option& o) {
+  const std::string type = o.get_type_name();
+  const auto open = type.find('{');
+  const auto close = type.find('}', open == std::string::npos ? 0 : open);
+  std::vector<std::string> words;
+  if (open == std::string::npos || close == std::string::npos) return words;
+  std::string word;
+  for (const char c : type.substr(open + 1, close - open - 1)) {
+    if (c == ',') {
+      if (!word.empty()) words.push_back(word);
+      word.clear();
+    } else if (c != ' ') {
+      word += c;
+    }
+  }
+  if (!word.empty()) words.push_back(word);
+  return words;
+}
+
 std::string upper_of(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(),
                  [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
@@ -111,6 +132,20 @@ std::string bash_completion(const CLI::App& app, std::string_view program) {
       }
     }
   });
+  // An option whose values are a fixed set completes them: the program's own
+  // options at any depth, a subcommand's under its path only.
+  std::string value_cases;
+  walk(app, "", [&](const CLI::App& a, const std::string& path) {
+    for (const auto* o : visible_options(a)) {
+      const auto words = value_words(*o);
+      if (words.empty()) continue;
+      for (const auto& s : switches(*o)) {
+        const std::string pattern = path.empty() ? fmt::format("*\" {}\"", s) : fmt::format("\"{} {}\"", path, s);
+        value_cases += fmt::format("    {}) COMPREPLY=($(compgen -W \"{}\" -- \"$cur\")); return ;;\n", pattern,
+                                   fmt::join(words, " "));
+      }
+    }
+  });
   std::string path_cases;
   for (const auto& p : paths)
     path_cases += fmt::format("      \"{}\") path=\"{}\" ;;\n", p, p);
@@ -125,6 +160,9 @@ std::string bash_completion(const CLI::App& app, std::string_view program) {
       "{2}"
       "    esac\n"
       "  done\n"
+      "  case \"$path $prev\" in\n"
+      "{5}"
+      "  esac\n"
       "  case \" {3} \" in\n"
       "    *\" $prev \"*) COMPREPLY=($(compgen -f -- \"$cur\")); return ;;\n"
       "  esac\n"
@@ -134,7 +172,7 @@ std::string bash_completion(const CLI::App& app, std::string_view program) {
       "  COMPREPLY=($(compgen -W \"$words\" -- \"$cur\"))\n"
       "}}\n"
       "complete -F {1} {0}\n",
-      program, fn, path_cases, fmt::join(value_list, " "), cases);
+      program, fn, path_cases, fmt::join(value_list, " "), cases, value_cases);
 }
 
 std::string man_page(const CLI::App& app, std::string_view program, std::string_view version) {

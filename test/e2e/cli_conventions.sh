@@ -129,6 +129,13 @@ complete_words() {
   fail "completion after home-all lacks --order"
 [[ " $(complete_words ds402-master home-all --) " == *" --json "* ]] ||
   fail "completion after home-all lacks the global --json"
+# Options whose values are a fixed set complete those values, and only them.
+[[ "$(complete_words ds402-master trajectory --mode "")" == "pp csp" ]] ||
+  fail "completion after trajectory --mode is not 'pp csp': $(complete_words ds402-master trajectory --mode "")"
+[[ "$(complete_words ds402-master sdo read 1 6064 --type i)" == "i8 i16 i32 i64" ]] ||
+  fail "completion of sdo read --type i is not the signed types"
+[[ "$(complete_words ds402-master home-all --log-level w)" == "warn" ]] ||
+  fail "completion of the global --log-level w (after a subcommand) is not warn"
 expect 0 man "$master" --generate-man
 grep -q '^\.TH DS402-MASTER 1' "$work/man.out" || fail "the man page has no .TH line"
 grep -q '^\.SS "ds402\\-master sdo read"' "$work/man.out" || fail "the man page lacks sdo read"
@@ -138,5 +145,12 @@ for program in "$emulator" "$can" "$kinematics" "$study"; do
   bash -n "$work/completion-$(basename "$program").out" ||
     fail "the bash completion of $(basename "$program") is not valid bash"
 done
+# shellcheck disable=SC1091
+. "$work/completion-$(basename "$study").out"
+COMP_WORDS=(ds402-study --switch o)
+COMP_CWORD=2
+COMPREPLY=()
+_ds402_study
+[[ "${COMPREPLY[*]}" == "optical" ]] || fail "completion of ds402-study --switch o is not optical: ${COMPREPLY[*]}"
 
-echo "ok: --version, usage exit 2, options after the subcommand, JSON failures, log level, completion, man"
+echo "ok: --version, usage exit 2, options after the subcommand, JSON failures, log level, completion (values too), man"

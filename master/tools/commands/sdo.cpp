@@ -187,8 +187,8 @@ void add_sdo(CLI::App& app, std::vector<Command>& out) {
   read->add_option("index", a->address, "INDEX[:SUB], index hex, sub-index decimal (6099:1)")
       ->required();
   read->add_option("--type", a->type,
-                   "u8 u16 u32 u64 i8 i16 i32 i64 f32 f64 str bytes (default: the object's type "
-                   "in the EDS, else by its size)");
+                   "the value's type (default: the object's type in the EDS, else by its size)")
+      ->type_name("{" + type_names() + "}");
   read->add_option("--eds", a->eds,
                    "the device's EDS, for the objects' types (default: the installed "
                    "ds402-drive.eds)");
@@ -200,8 +200,9 @@ void add_sdo(CLI::App& app, std::vector<Command>& out) {
                    "the value (decimal, 0x hex, text for str, hex bytes for bytes)")
       ->required();
   write->add_option("--type", a->type,
-                    "u8 u16 u32 u64 i8 i16 i32 i64 f32 f64 str bytes (default: the "
-                    "object's type in the EDS, else its size, read first)");
+                    "the value's type (default: the object's type in the EDS, else its size, "
+                    "read first)")
+      ->type_name("{" + type_names() + "}");
   write->add_option("--eds", a->eds,
                     "the device's EDS, for the objects' types (default: the installed "
                     "ds402-drive.eds)");

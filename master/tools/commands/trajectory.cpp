@@ -167,7 +167,8 @@ void add_trajectory(CLI::App& app, std::vector<Command>& out) {
   trajectory->add_option("--repeat", a->repeat, "runs, each re-homed (with --home)");
   trajectory->add_option("--mode", a->mode,
                          "pp: profile position, axes arriving together; csp: cyclic synchronous "
-                         "position on a 2 ms SYNC");
+                         "position on a 2 ms SYNC")
+      ->type_name("{pp,csp}");
   trajectory->add_option("--csv", a->csv, "write one row per point per run");
   trajectory->add_option("--plot", a->plot,
                          "write a PNG of the error along the trajectory (gnuplot)");
