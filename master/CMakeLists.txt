@@ -54,7 +54,8 @@ add_library(master_cli STATIC
   tools/commands/sdo.cpp
   tools/commands/nmt.cpp
   tools/commands/accuracy.cpp
-  tools/commands/trajectory.cpp)
+  tools/commands/trajectory.cpp
+  tools/commands/move.cpp)
 target_include_directories(master_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools)
 target_link_libraries(master_cli
   PUBLIC ds402::master ds402_cli CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)

@@ -61,6 +61,7 @@ int run(int argc, char** argv) {
   add_nmt(app, commands);
   add_accuracy(app, commands);
   add_trajectory(app, commands);
+  add_move(app, commands);
 
   try {
     app.parse(argc, argv);

@@ -115,6 +115,14 @@ set_tests_properties("e2e: ds402-master trajectory against ds402-drive-emulator 
   LABELS e2e
   TIMEOUT 400)
 
+# ds402-master move: one axis jogged in pp and csp; targets beyond the travel refused.
+add_test(NAME "e2e: ds402-master move jogs one axis against ds402-drive-emulator over ipc:"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/master_move.sh $<TARGET_FILE:ds402-master>
+    $<TARGET_FILE:ds402-drive-emulator> ${PROJECT_SOURCE_DIR}/examples/robot.toml)
+set_tests_properties("e2e: ds402-master move jogs one axis against ds402-drive-emulator over ipc:" PROPERTIES
+  LABELS e2e
+  TIMEOUT 200)
+
 # A sanitizer build (the asan / tsan presets): the hub's load tests skip there
 # (the scripts say why).
 set(ds402_sanitized "")
