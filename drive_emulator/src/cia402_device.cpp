@@ -140,7 +140,8 @@ bool Cia402Device::settled() const {
   if (firmware_.homing().running() || firmware_.has_pending_events()) return false;
   if (firmware_.velocity_actual() != 0.0 || !axis_.demand().at_rest) return false;
   // csp taking 0x607A every cycle interpolates on the cycle's own time.
-  return !(state_machine_.operation_enabled() && mode_ == OperationMode::CyclicSynchronousPosition &&
+  return !(state_machine_.operation_enabled() &&
+           (mode_ == OperationMode::CyclicSynchronousPosition || mode_ == OperationMode::CyclicSynchronousVelocity) &&
            config_.csp_trigger == CspTrigger::ControlCycle);
 }
 
@@ -151,8 +152,10 @@ void Cia402Device::on_sync(canopen::TimePoint now) {
     canopen::Duration period = firmware_.cycle_period();
     if (last_sync_ && now > *last_sync_ && now - *last_sync_ <= std::chrono::seconds(1)) {
       period = now - *last_sync_;
+      sync_period_ = period;
     }
     cyclic_position_demand(now, period);
+    cyclic_velocity_demand(now);
   }
   last_sync_ = now;
   publish();
@@ -241,9 +244,11 @@ void Cia402Device::control_cycle(canopen::TimePoint cycle_time) {
   supervise(t);
   if (state_machine_.operation_enabled()) {
     if (mode_ == OperationMode::ProfilePosition) profile_position_cycle(t);
-    if (mode_ == OperationMode::CyclicSynchronousPosition && config_.csp_trigger == CspTrigger::ControlCycle) {
-      cyclic_position_demand(t, firmware_.cycle_period());
+    if (config_.csp_trigger == CspTrigger::ControlCycle) {
+      if (mode_ == OperationMode::CyclicSynchronousPosition) cyclic_position_demand(t, firmware_.cycle_period());
+      if (mode_ == OperationMode::CyclicSynchronousVelocity) cyclic_velocity_demand(t);
     }
+    supervise_sync(t);
   }
   publish();
 }

@@ -1,7 +1,7 @@
 // Modes of operation of the CiA 402 device (IEC 61800-7-201 §6.3-6.6):
-// homing (6), profile position (1), profile velocity (3) and cyclic
-// synchronous position (8); the mode-specific controlword bits and statusword
-// bits 10, 12, 13.
+// homing (6), profile position (1), profile velocity (3), cyclic synchronous
+// position (8) and velocity (9); the mode-specific controlword bits and
+// statusword bits 10, 12, 13.
 
 #include <algorithm>
 #include <cmath>
@@ -20,8 +20,8 @@ using cia402::has;
 
 namespace {
 
-// Statusword bit 12 in pv: "speed" (1 = speed 0, |v| <= 0x606F); in csp:
-// "drive follows the command value" (IEC 61800-7-201 §6.4, §6.6).
+// Statusword bit 12 in pv: "speed" (1 = speed 0, |v| <= 0x606F); in csp and
+// csv: "drive follows the command value" (IEC 61800-7-201 §6.4, §6.6, §6.7).
 constexpr std::uint16_t kPvSpeedZero = 1U << 12;
 constexpr std::uint16_t kCspFollowsCommand = 1U << 12;
 
@@ -43,6 +43,7 @@ bool Cia402Device::mode_supported(std::int8_t mode) const {
     case OperationMode::ProfileVelocity:
     case OperationMode::Homing:
     case OperationMode::CyclicSynchronousPosition:
+    case OperationMode::CyclicSynchronousVelocity:
       return true;
     default:
       return false;
@@ -51,7 +52,7 @@ bool Cia402Device::mode_supported(std::int8_t mode) const {
 
 canopen::SdoAbort Cia402Device::request_mode(std::int8_t value, canopen::TimePoint now) {
   if (!mode_supported(value)) {
-    logger_->info("0x6060 = {} refused: supported modes are 0, 1 (pp), 3 (pv), 6 (homing), 8 (csp)", value);
+    logger_->info("0x6060 = {} refused: supported modes are 0, 1 (pp), 3 (pv), 6 (homing), 8 (csp), 9 (csv)", value);
     return canopen::SdoAbort::InvalidValue;
   }
   const auto mode = static_cast<OperationMode>(value);
@@ -84,6 +85,8 @@ void Cia402Device::switch_mode(OperationMode mode, canopen::TimePoint now) {
   target_clamped_ = false;
   commanded_velocity_ = 0.0;
   last_sync_.reset();
+  sync_period_.reset();
+  sync_lost_ = false;
   mode_ = mode;
   logger_->debug("mode of operation {} -> {}", static_cast<int>(old), static_cast<int>(mode));
   enter_mode(now);
@@ -107,6 +110,8 @@ void Cia402Device::mode_controlword(std::uint16_t previous, std::uint16_t cw, ca
       if (has(previous, Controlword::Halt) != has(cw, Controlword::Halt)) apply_profile_velocity(now);
       break;
     case OperationMode::CyclicSynchronousPosition:
+    case OperationMode::CyclicSynchronousVelocity:
+      // Released, the next demand (SYNC or cycle) takes over again.
       if (rose(previous, cw, Controlword::Halt)) firmware_.stop(halt_deceleration(), now);
       break;
     default:
@@ -137,6 +142,9 @@ std::uint16_t Cia402Device::mode_bits() const {
     case OperationMode::CyclicSynchronousPosition:
       if (state_machine_.operation_enabled() && !halted()) bits |= kCspFollowsCommand;
       if (following_error_) bits |= bit(Statusword::FollowingError);
+      return bits;
+    case OperationMode::CyclicSynchronousVelocity:
+      if (state_machine_.operation_enabled() && !halted() && !sync_lost_) bits |= kCspFollowsCommand;
       return bits;
     default:
       return 0;
@@ -295,6 +303,37 @@ void Cia402Device::cyclic_position_demand(canopen::TimePoint now, canopen::Durat
   if (!firmware_.move_to(static_cast<double>(target), speed, a, a, now)) {
     logger_->warn("csp demand {} not executed: 0x607F must be > 0", target);
   }
+}
+
+// ---- cyclic synchronous velocity (9) ----------------------------------------------------------
+
+void Cia402Device::cyclic_velocity_demand(canopen::TimePoint now) {
+  if (!state_machine_.operation_enabled() || mode_ != OperationMode::CyclicSynchronousVelocity || halted()) {
+    return;
+  }
+  sync_lost_ = false;
+  const double limit = u32(e_->max_profile_velocity);
+  double v = std::clamp(static_cast<double>(e_->target_velocity->get<std::int32_t>()), -limit, limit);
+  if (blocked_toward(sign(v))) v = 0.0;
+  if (v == 0.0 && axis_.demand().at_rest) return;
+  commanded_velocity_ = v;
+  const double a = config_.csp_corner_acceleration;
+  if (!firmware_.move_velocity(v, a, a, now)) {
+    logger_->warn("csv demand {} not executed: the corner acceleration must be > 0", v);
+  }
+}
+
+void Cia402Device::supervise_sync(canopen::TimePoint now) {
+  // CspTrigger::ControlCycle takes the demand every cycle: no SYNC to miss.
+  if (mode_ != OperationMode::CyclicSynchronousVelocity || config_.csp_trigger != CspTrigger::Sync) return;
+  if (!state_machine_.operation_enabled() || sync_lost_ || !last_sync_ || !sync_period_) return;
+  if (axis_.demand().at_rest || now - *last_sync_ <= 3 * *sync_period_) return;
+  sync_lost_ = true;
+  commanded_velocity_ = 0.0;
+  logger_->warn("csv: no SYNC for {:.1f} ms (the last ones came every {:.1f} ms): quick stop",
+                std::chrono::duration<double, std::milli>(now - *last_sync_).count(),
+                std::chrono::duration<double, std::milli>(*sync_period_).count());
+  firmware_.stop(quick_stop_deceleration(), now);
 }
 
 // ---- ramps and limits ---------------------------------------------------------------------------

@@ -197,7 +197,8 @@ void Cia402Device::add_objects() {
   const std::uint32_t modes = cia402::supported_drive_mode_bit(OperationMode::ProfilePosition) |
                               cia402::supported_drive_mode_bit(OperationMode::ProfileVelocity) |
                               cia402::supported_drive_mode_bit(OperationMode::Homing) |
-                              cia402::supported_drive_mode_bit(OperationMode::CyclicSynchronousPosition);
+                              cia402::supported_drive_mode_bit(OperationMode::CyclicSynchronousPosition) |
+                              cia402::supported_drive_mode_bit(OperationMode::CyclicSynchronousVelocity);
   d.add_var(od::k6502_supported_drive_modes, spec("Supported drive modes", Unsigned32, Access::ReadOnly, modes));
 
   // Manufacturer-specific: what the last switch + index homing measured

@@ -47,8 +47,8 @@ TEST_CASE("Device objects: device type, identity, supported modes, types and nam
   CHECK(rig.get<std::uint32_t>(co::k1018_identity, 2) == 0x0040'2001);
   CHECK(rig.get<std::uint32_t>(co::k1018_identity, 3) == 0x0002'0003);
   CHECK(rig.get<std::uint32_t>(co::k1018_identity, 4) == 0x00C0'FFEE);
-  // Bits 0 pp, 2 pv, 5 homing, 7 csp.
-  CHECK(rig.get<std::uint32_t>(od::k6502_supported_drive_modes) == 0x0000'00A5);
+  // Bits 0 pp, 2 pv, 5 homing, 7 csp, 8 csv.
+  CHECK(rig.get<std::uint32_t>(od::k6502_supported_drive_modes) == 0x0000'01A5);
   CHECK(rig.get<std::uint32_t>(od::k608f_position_encoder_resolution, 1) == 16000);
   CHECK(rig.get<std::uint32_t>(od::k6091_gear_ratio, 1) == 100);
   CHECK(rig.get<std::uint32_t>(od::k6091_gear_ratio, 2) == 1);
@@ -215,6 +215,63 @@ TEST_CASE("Quick stop option codes 0x605A: ramp, state afterwards, transition 16
     CHECK((rig.statusword() & 0x6F) == 0x07);         // stays
     CHECK((rig.controlword(0x0F) & 0x6F) == 0x27);    // transition 16
   }
+}
+
+// From 40000 counts/s in pv: v^2 / 2a is 8000 counts on the slow-down ramp
+// 0x6084 (100000), 2000 on the quick-stop ramp 0x6085 (400000), 4000 coasting
+// (DeviceConfig::coast_deceleration 200000); plus up to one cycle of travel.
+namespace {
+constexpr double kSlowDownStop = 8000.0;
+constexpr double kQuickStop = 2000.0;
+constexpr double kCoastStop = 4000.0;
+}  // namespace
+
+TEST_CASE("Shutdown 0x605B and disable operation 0x605C: coast, or the slow-down ramp, then the power is off",
+          "[402][device][state]") {
+  struct Case {
+    std::uint16_t object;
+    std::uint16_t controlword;  // 0x06 shutdown (transition 8), 0x07 disable operation (transition 5)
+    std::uint16_t state_after;  // statusword & 0x6F: Ready to switch on 0x21, Switched on 0x23
+  };
+  const Case c = GENERATE(Case{od::k605b_shutdown_option_code, 0x06, 0x21},
+                          Case{od::k605c_disable_operation_option_code, 0x07, 0x23});
+  const auto option = static_cast<std::int16_t>(GENERATE(0, 1));
+  INFO("0x" << std::hex << c.object << " = " << std::dec << option);
+  DeviceRig rig(free_axis());
+  rig.set(c.object, 0, option);
+  select_mode(rig, 3);
+  rig.set(od::k60ff_target_velocity, 0, std::int32_t{40000});
+  rig.enable();
+  rig.run_for(1s);
+  REQUIRE(std::abs(rig.axis.demand().velocity - 40000.0) < 1.0);
+  const std::int32_t at_command = rig.position();
+  // The state changes at once; the axis runs out on the ramp the option names.
+  CHECK((rig.controlword(c.controlword) & 0x6F) == c.state_after);
+  REQUIRE(rig.run_until([&] { return rig.axis.demand().at_rest; }, 2s));
+  const double expected = option == 1 ? kSlowDownStop : kCoastStop;
+  CHECK(std::abs(rig.position() - at_command - expected) <= 45.0);
+  CHECK((rig.statusword() & 0x6F) == c.state_after);
+}
+
+TEST_CASE("Halt option code 0x605D: the slow-down or the quick-stop ramp, Operation enabled throughout",
+          "[402][device][state]") {
+  const auto option = static_cast<std::int16_t>(GENERATE(1, 2, 3, 4));
+  INFO("0x605D = " << option);
+  DeviceRig rig(free_axis());
+  rig.set(od::k605d_halt_option_code, 0, option);
+  select_mode(rig, 3);
+  rig.set(od::k60ff_target_velocity, 0, std::int32_t{40000});
+  rig.enable();
+  rig.run_for(1s);
+  const std::int32_t at_command = rig.position();
+  rig.controlword(0x10F);
+  REQUIRE(rig.run_until([&] { return rig.axis.demand().at_rest; }, 2s));
+  // 3 current limit and 4 voltage limit have no ramp of their own in the
+  // ideal-servo model: they stop as 2 does.
+  const double expected = option == 1 ? kSlowDownStop : kQuickStop;
+  CHECK(std::abs(rig.position() - at_command - expected) <= 45.0);
+  CHECK((rig.statusword() & 0x6F) == 0x27);  // still Operation enabled
+  CHECK((rig.statusword() & 0x0400) != 0);   // halted at rest: target reached
 }
 
 TEST_CASE("Following error beyond 0x6065 is a fault 0x8611 with EMCY - fault reset clears it", "[402][device][fault]") {
@@ -425,6 +482,75 @@ TEST_CASE("Cyclic synchronous position follows a ramp of set-points", "[402][dev
   // The set-points stop: the axis stops at the last one.
   rig.run_for(50ms);
   CHECK(std::abs(rig.position() - target) <= 1);
+}
+
+TEST_CASE("Cyclic synchronous velocity follows 0x60FF at each SYNC, halts, and stops when SYNC stops",
+          "[402][device][csv]") {
+  const auto trigger = GENERATE(CspTrigger::Sync, CspTrigger::ControlCycle);
+  DeviceConfig config = device_test_config();
+  config.csp_trigger = trigger;
+  DeviceRig rig(free_axis(), config);
+  select_mode(rig, 9);
+  CHECK(rig.get<std::int8_t>(od::k6061_modes_of_operation_display) == 9);
+  rig.set(od::k60ff_target_velocity, 0, std::int32_t{0});
+  rig.enable();
+  CHECK((rig.statusword() & 0x1000) != 0);  // follows the command value
+  const auto sync_for = [&](std::chrono::milliseconds d) {
+    for (auto t = 0ms; t < d; t += 1ms) {
+      if (trigger == CspTrigger::Sync) rig.device.on_sync(rig.now);
+      rig.run_for(1ms);
+    }
+  };
+  // The velocity demand changes at the next SYNC (or cycle), not before.
+  rig.write(od::k60ff_target_velocity, 0, std::int32_t{25000}, canopen::Via::Pdo);
+  sync_for(200ms);
+  CHECK(std::abs(rig.get<std::int32_t>(od::k606c_velocity_actual_value) - 25000) <= 1000);
+  const std::int32_t before = rig.position();
+  sync_for(100ms);
+  // 0.1 s at 25000 counts/s, within a count per cycle of quantisation.
+  CHECK(std::abs(rig.position() - before - 2500) <= 100);
+  // Beyond 0x607F: limited to it.
+  rig.set(od::k607f_max_profile_velocity, 0, std::uint32_t{40000});
+  rig.write(od::k60ff_target_velocity, 0, std::int32_t{100000}, canopen::Via::Pdo);
+  sync_for(100ms);
+  CHECK(rig.axis.demand().velocity == Approx(40000.0));
+  rig.write(od::k60ff_target_velocity, 0, std::int32_t{-10000}, canopen::Via::Pdo);
+  sync_for(300ms);
+  CHECK(std::abs(rig.get<std::int32_t>(od::k606c_velocity_actual_value) + 10000) <= 1000);
+  // Halt stops it (0x605D), bit 12 falls; released, the next demand resumes.
+  rig.controlword(0x10F);
+  sync_for(500ms);
+  CHECK(rig.axis.demand().at_rest);
+  CHECK((rig.statusword() & 0x1000) == 0);
+  rig.controlword(0x0F);
+  sync_for(200ms);
+  CHECK(std::abs(rig.get<std::int32_t>(od::k606c_velocity_actual_value) + 10000) <= 1000);
+  CHECK((rig.statusword() & 0x1000) != 0);
+  if (trigger == CspTrigger::Sync) {
+    // The master goes silent: after 3 SYNC periods without one the axis
+    // quick-stops instead of running on at its last velocity.
+    rig.run_for(2ms);
+    CHECK_FALSE(rig.axis.demand().at_rest);
+    rig.run_for(2ms);
+    REQUIRE(rig.run_until([&] { return rig.axis.demand().at_rest; }, 1s));
+    CHECK((rig.statusword() & 0x1000) == 0);
+    CHECK(rig.device.state() == cia402::DriveState::OperationEnabled);
+    // SYNC again: it follows 0x60FF again.
+    sync_for(200ms);
+    CHECK(std::abs(rig.get<std::int32_t>(od::k606c_velocity_actual_value) + 10000) <= 1000);
+  }
+  // 0 stops it at the corner acceleration.
+  rig.write(od::k60ff_target_velocity, 0, std::int32_t{0}, canopen::Via::Pdo);
+  sync_for(100ms);
+  CHECK(rig.axis.demand().at_rest);
+}
+
+TEST_CASE("Modes the drive does not run are refused: 7 interpolated position, 10 cyclic synchronous torque",
+          "[402][device][csv]") {
+  DeviceRig rig(free_axis());
+  CHECK(rig.write(od::k6060_modes_of_operation, 0, std::int8_t{7}) == SdoAbort::InvalidValue);
+  CHECK(rig.write(od::k6060_modes_of_operation, 0, std::int8_t{10}) == SdoAbort::InvalidValue);
+  CHECK(rig.write(od::k6060_modes_of_operation, 0, std::int8_t{9}) == SdoAbort::None);
 }
 
 TEST_CASE("Touch probe through the objects: index latch, status, counter, refused source",

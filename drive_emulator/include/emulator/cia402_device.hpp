@@ -66,11 +66,12 @@
 //   pv 3: bit 10 target reached (|v - 0x60FF| <= 0x606D; with halt: v = 0),
 //     bit 12 speed (|v| <= 0x606F), bit 13 max slippage (never).
 //   csp 8: bit 12 drive follows the command value, bit 13 following error.
+//   csv 9: bit 12 drive follows the command value (bits 10 and 13 reserved, 0).
 // Velocities in these bits are the trajectory generator's, which the ideal
 // servo of the axis model follows exactly (0x606C, differenced from the
 // encoder, is quantised to one count per cycle).
 //
-// Modes (0x6060, I8; 0x6502 = bits 0, 2, 5, 7 = 0x000000A5):
+// Modes (0x6060, I8; 0x6502 = bits 0, 2, 5, 7, 8 = 0x000001A5):
 //   1 pp: new set-point = rising edge of 0x6040 bit 4; bit 5 change set
 //     immediately (else one set-point is buffered until the current one is
 //     reached); bit 6 relative (to the previous target); speeds 0x6081 (at
@@ -87,7 +88,13 @@
 //     cleared (EMCY 0x0000) by the next start.
 //   8 csp: 0x607A is the demand, taken on each SYNC (or control cycle, see
 //     CspTrigger) and interpolated linearly up to the next one.
-// Halt (bit 8) in pp/pv/csp stops per 0x605D and resumes when released.
+//   9 csv: 0x60FF (at most 0x607F) is the velocity demand, taken on each SYNC
+//     (or control cycle, as csp) and reached at the csp corner acceleration.
+//     A moving axis whose SYNCs stop (none for 3 periods of the last ones,
+//     CspTrigger::Sync) quick-stops (0x6085) and logs it: a master that died
+//     must not leave it running at its last velocity. Torque (10) and
+//     interpolated position (7) need a model with torque and are not offered.
+// Halt (bit 8) in pp/pv/csp/csv stops per 0x605D and resumes when released.
 //
 // Faults. |0x60F4| > 0x6065 for longer than 0x6066 ms in pp/pv/csp: fault
 // 0x8611 (EMCY 0x8611, error register 0x21 generic + device profile). A limit
@@ -287,6 +294,8 @@ class Cia402Device final : public canopen::Service {
   void profile_position_cycle(canopen::TimePoint now);
   void apply_profile_velocity(canopen::TimePoint now);
   void cyclic_position_demand(canopen::TimePoint now, canopen::Duration period);
+  void cyclic_velocity_demand(canopen::TimePoint now);
+  void supervise_sync(canopen::TimePoint now);
   double halt_deceleration() const;
   double slow_down_deceleration() const;
   double quick_stop_deceleration() const;
@@ -337,6 +346,8 @@ class Cia402Device final : public canopen::Service {
   canopen::TimePoint next_cycle_{};
   bool asleep_ = false;  // event-driven: no cycle until an input
   std::optional<canopen::TimePoint> last_sync_;
+  std::optional<canopen::Duration> sync_period_;  // between the last two SYNCs (at most 1 s)
+  bool sync_lost_ = false;                        // csv stopped for want of SYNC; the next SYNC resumes
 };
 
 }  // namespace emulator
