@@ -16,6 +16,7 @@ target_sources(master PRIVATE
   src/trajectory.cpp
   src/gnuplot.cpp
   src/homing_trace.cpp
+  src/lss_configure.cpp
 )
 
 # PLCopen homing function blocks (Part 1 MC_Home, Part 5 procedures): plcopen/README.md.
@@ -55,7 +56,8 @@ add_library(master_cli STATIC
   tools/commands/nmt.cpp
   tools/commands/accuracy.cpp
   tools/commands/trajectory.cpp
-  tools/commands/move.cpp)
+  tools/commands/move.cpp
+  tools/commands/lss.cpp)
 target_include_directories(master_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools)
 target_link_libraries(master_cli
   PUBLIC ds402::master ds402_cli CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)

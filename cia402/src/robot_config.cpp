@@ -71,6 +71,13 @@ AxisSettings read_axis(ConfigTable& t, std::size_t position) {
   if (t.contains("product_code")) {
     a.product_code = static_cast<std::uint32_t>(t.integer("product_code", 0, 1, kU32Max));
   }
+  // 0 is what a device without the entry reports: not a value to expect.
+  if (t.contains("revision_number")) {
+    a.revision_number = static_cast<std::uint32_t>(t.integer("revision_number", 0, 1, kU32Max));
+  }
+  if (t.contains("serial_number")) {
+    a.serial_number = static_cast<std::uint32_t>(t.integer("serial_number", 0, 1, kU32Max));
+  }
   if (auto homing = t.table("homing")) a.homing = read_homing(*homing, a.homing);
   // After [axis.homing]: the home switch's default geometry is the method's.
   a.physics = read_axis_physics(t, a);

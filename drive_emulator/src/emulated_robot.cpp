@@ -11,6 +11,8 @@
 #include <fmt/format.h>
 #include <spdlog/logger.h>
 
+#include "canopen/lss.hpp"
+#include "canopen/lss_slave.hpp"
 #include "canopen/od_communication.hpp"
 #include "canopen/parameter_store.hpp"
 
@@ -333,9 +335,9 @@ void EmulatedDrive::log_start_up() const {
 
 // ---- EmulatedRobot ----------------------------------------------------------------
 
-EmulatedRobot::EmulatedRobot(const RobotSetup& robot, const std::vector<std::uint8_t>& nodes,
-                             canopen::Executor& executor, const BusFactory& make_bus,
-                             std::shared_ptr<spdlog::logger> logger, EmulatedDriveOptions options) {
+namespace {
+
+void check_node_list(const std::vector<std::uint8_t>& nodes) {
   std::vector<std::uint8_t> seen;
   for (const std::uint8_t node : nodes) {
     if (node < 1 || node > 127) throw std::invalid_argument(fmt::format("node-ID {} is not in 1..127", node));
@@ -344,14 +346,137 @@ EmulatedRobot::EmulatedRobot(const RobotSetup& robot, const std::vector<std::uin
     }
     seen.push_back(node);
   }
-  for (const std::uint8_t node : nodes) {
-    const DriveSetup* listed = robot.drive_for(node);
-    DriveSetup setup = listed != nullptr ? *listed : default_drive_setup(node);
-    if (listed == nullptr && logger) {
-      logger->info("node {} is not in {}: it gets the default axis", node, robot.settings.source);
-    }
-    drives_.push_back(std::make_unique<EmulatedDrive>(std::move(setup), executor, make_bus(node), logger, options));
+}
+
+DriveSetup setup_of(const RobotSetup& robot, std::uint8_t node, const std::shared_ptr<spdlog::logger>& logger) {
+  const DriveSetup* listed = robot.drive_for(node);
+  if (listed == nullptr && logger) {
+    logger->info("node {} is not in {}: it gets the default axis", node, robot.settings.source);
   }
+  return listed != nullptr ? *listed : default_drive_setup(node);
+}
+
+}  // namespace
+
+// One axis's drive before it has a node-ID: an LSS slave (CiA 305) on a bus
+// endpoint of its own, with the LSS address of the drive's 0x1018. It takes
+// only LSS requests (COB-ID 0x7E5).
+class EmulatedRobot::LssPort {
+ public:
+  LssPort(EmulatedRobot& robot, DriveSetup setup, canopen::Executor& executor, std::unique_ptr<canopen::Bus> bus,
+          const std::shared_ptr<spdlog::logger>& logger)
+      : robot_(robot),
+        setup_(std::move(setup)),
+        bus_(std::move(bus)),
+        slave_(canopen::LssAddress{setup_.device.identity.vendor_id, setup_.device.identity.product_code,
+                                   setup_.device.identity.revision_number, setup_.device.identity.serial_number},
+               canopen::kLssUnconfiguredNodeId, logger),
+        driver_(executor, *bus_, logger) {
+    canopen::Filter lss;
+    lss.id = canopen::kCobIdLssMasterToSlave;
+    lss.mask = canopen::kStandardIdMask;
+    lss.match_extended = true;
+    (void)bus_->set_filters(std::span<const canopen::Filter>(&lss, 1));
+    // The request comes inside the slave's frame handler: the drive is built
+    // after it returns (a new ServiceDriver on the executor, the boot-up).
+    slave_.on_reset_request([this, &executor](canopen::TimePoint) {
+      const std::uint8_t node = slave_.pending_node_id();
+      executor.post([this, node] { robot_.configured(*this, node); });
+    });
+    slave_.on_node_id_configured([this, logger](std::uint8_t node) {
+      if (configured_ && logger) {
+        logger->warn("LSS: serial number {} (node-ID {}) got node-ID {}: it takes effect when the emulator "
+                     "starts again",
+                     setup_.device.identity.serial_number, setup_.settings.node, node);
+      }
+    });
+    driver_.add(slave_);
+  }
+
+  const DriveSetup& setup() const { return setup_; }
+  const canopen::Bus& bus() const { return *bus_; }
+  bool configured() const { return configured_; }
+  void set_configured() {
+    configured_ = true;
+    slave_.reset_communication();  // the pending node-ID is the active one now
+  }
+
+ private:
+  EmulatedRobot& robot_;
+  DriveSetup setup_;
+  std::unique_ptr<canopen::Bus> bus_;
+  canopen::LssSlave slave_;
+  canopen::ServiceDriver driver_;
+  bool configured_ = false;
+};
+
+EmulatedRobot::EmulatedRobot(const RobotSetup& robot, const std::vector<std::uint8_t>& nodes,
+                             canopen::Executor& executor, const BusFactory& make_bus,
+                             std::shared_ptr<spdlog::logger> logger, EmulatedDriveOptions options) {
+  check_node_list(nodes);
+  for (const std::uint8_t node : nodes) {
+    drives_.push_back(
+        std::make_unique<EmulatedDrive>(setup_of(robot, node, logger), executor, make_bus(node), logger, options));
+  }
+}
+
+EmulatedRobot::EmulatedRobot(Unconfigured, const RobotSetup& robot, const std::vector<std::uint8_t>& nodes,
+                             canopen::Executor& executor, const BusFactory& make_bus,
+                             std::shared_ptr<spdlog::logger> logger, EmulatedDriveOptions options)
+    : executor_(&executor), make_bus_(make_bus), logger_(logger), options_(std::move(options)) {
+  check_node_list(nodes);
+  std::vector<std::uint32_t> serials;
+  for (const std::uint8_t node : nodes) {
+    DriveSetup setup = setup_of(robot, node, logger);
+    const canopen::od::Identity& id = setup.device.identity;
+    if (std::find(serials.begin(), serials.end(), id.serial_number) != serials.end()) {
+      throw std::invalid_argument(fmt::format("two axes have the serial number {}: LSS could not tell them apart; "
+                                              "give each its own serial_number",
+                                              id.serial_number));
+    }
+    serials.push_back(id.serial_number);
+    if (logger) {
+      logger->info("axis {} (node-ID {} in {}) waits unconfigured: LSS address vendor 0x{:08X} product 0x{:08X} "
+                   "revision 0x{:08X} serial 0x{:08X}",
+                   setup.settings.name, node, robot.settings.source, id.vendor_id, id.product_code,
+                   id.revision_number, id.serial_number);
+    }
+    lss_ports_.push_back(std::make_unique<LssPort>(*this, std::move(setup), executor, make_bus(node), logger));
+  }
+}
+
+void EmulatedRobot::configured(LssPort& port, std::uint8_t node_id) {
+  if (port.configured() || node_id < 1 || node_id > 127) return;
+  if (find(node_id) != nullptr) {
+    if (logger_) {
+      logger_->warn("LSS: node-ID {} given to serial number {} is taken by another drive here; it stays silent",
+                    node_id, port.setup().device.identity.serial_number);
+    }
+    return;
+  }
+  DriveSetup setup = port.setup();
+  if (logger_ && node_id != setup.settings.node) {
+    logger_->info("LSS: axis {} gets node-ID {} (the configuration lists it as {})", setup.settings.name, node_id,
+                  setup.settings.node);
+  }
+  setup.settings.node = node_id;
+  setup.device.node_id = node_id;
+  port.set_configured();
+  auto drive = std::make_unique<EmulatedDrive>(std::move(setup), *executor_, make_bus_(node_id), logger_, options_);
+  drive->power_on();
+  drives_.push_back(std::move(drive));
+}
+
+std::size_t EmulatedRobot::unconfigured_count() const {
+  return static_cast<std::size_t>(
+      std::count_if(lss_ports_.begin(), lss_ports_.end(), [](const auto& p) { return !p->configured(); }));
+}
+
+std::vector<const canopen::Bus*> EmulatedRobot::buses() const {
+  std::vector<const canopen::Bus*> out;
+  for (const auto& d : drives_) out.push_back(&d->bus());
+  for (const auto& p : lss_ports_) out.push_back(&p->bus());
+  return out;
 }
 
 EmulatedRobot::~EmulatedRobot() = default;

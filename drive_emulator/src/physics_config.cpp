@@ -108,7 +108,12 @@ AxisConfig load_axis_physics(ConfigTable& axis_table, const cia402::AxisSettings
 DeviceConfig load_device_config(const cia402::AxisSettings& settings, AxisConfig& physics) {
   DeviceConfig d;
   d.node_id = settings.node;
-  d.identity.serial_number = settings.node;
+  // The identity the configuration expects of this axis's drive (bring-up
+  // checks what is set); the serial number is the node-ID unless given.
+  d.identity.serial_number = settings.serial_number.value_or(settings.node);
+  if (settings.vendor_id) d.identity.vendor_id = *settings.vendor_id;
+  if (settings.product_code) d.identity.product_code = *settings.product_code;
+  if (settings.revision_number) d.identity.revision_number = *settings.revision_number;
   d.hardware_version = fmt::format("emulated axis {}", settings.name);
   d.firmware.homing.index_period = static_cast<std::int64_t>(physics.encoder.counts_per_revolution());
   d.firmware.homing.index_margin = std::llround(settings.homing.index_margin_fraction *

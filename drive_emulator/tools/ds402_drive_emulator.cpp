@@ -4,7 +4,7 @@
 //
 //   ds402-drive-emulator [--bus URI] [--nodes SET] [--config FILE] [--seed N]
 //                        [--time-scale X] [--store-dir DIR] [--no-truth]
-//                        [--hub-max-clients N] [--log-level LEVEL]
+//                        [--unconfigured] [--hub-max-clients N] [--log-level LEVEL]
 //   ds402-drive-emulator --write-eds FILE [--node N] [--config FILE] [--no-truth]
 //
 // --write-eds writes the EDS of node N (default 1) as a freshly powered-on
@@ -25,6 +25,12 @@
 // Stored parameters: with --store-dir each drive keeps what "save" to 0x1010
 // stores in DIR/node-NN.params (created if missing) and loads it at power-on
 // and at every NMT reset; without it the drives do not save.
+//
+// Unconfigured (CiA 305): --unconfigured starts every drive of --nodes without
+// a node-ID, silent but for its LSS slave, whose LSS address is the axis's
+// 0x1018 (the serial number its serial_number, else its node-ID); an LSS
+// master (`ds402-master lss configure`) gives each its node-ID, and the drive
+// then boots (emulator/emulated_robot.hpp).
 //
 // Truth: each drive serves 0x4000 "Simulation only: axis truth" (the true
 // angle and homing error, cia402/objects.hpp); --no-truth leaves it out, so
@@ -101,6 +107,7 @@ struct Options {
   std::uint64_t seed = 1;
   double time_scale = 1.0;
   bool no_truth = false;
+  bool unconfigured = false;
   std::size_t hub_max_clients = canopen::IpcHub::kDefaultMaxClients;
 };
 
@@ -264,8 +271,11 @@ int run(const Options& o) {
   std::unique_ptr<emulator::EmulatedRobot> robot;
   try {
     shared = std::make_unique<canopen::SharedBus>(executor, canopen::open_reconnecting(uri, log));
-    robot = std::make_unique<emulator::EmulatedRobot>(
-        setup, nodes, executor, [&](std::uint8_t) { return shared->attach(); }, log, drive_options);
+    const auto attach = [&](std::uint8_t) { return shared->attach(); };
+    robot = o.unconfigured ? std::make_unique<emulator::EmulatedRobot>(emulator::EmulatedRobot::Unconfigured{}, setup,
+                                                                       nodes, executor, attach, log, drive_options)
+                           : std::make_unique<emulator::EmulatedRobot>(setup, nodes, executor, attach, log,
+                                                                       drive_options);
   } catch (const std::system_error& e) {
     error(fmt::format("cannot open the bus: {}", e.what()));
     return kBusError;
@@ -280,8 +290,8 @@ int run(const Options& o) {
   // drives keep their state meanwhile, and react per 0x6007.
   int result = kOk;
   std::function<void()> check_bus = [&] {
-    for (const auto& drive : robot->drives()) {
-      const canopen::Bus& bus = drive->bus();
+    for (const canopen::Bus* endpoint : robot->buses()) {
+      const canopen::Bus& bus = *endpoint;
       if (bus.link_state() == canopen::LinkState::Disconnected) {
         const std::string advice =
             uri.kind == canopen::BusUri::Kind::Ipc
@@ -300,8 +310,13 @@ int run(const Options& o) {
   executor.schedule_after(std::chrono::milliseconds(200), check_bus);
 
   robot->power_on();
-  log->info("{} drive(s) on {}, physics time x{:g}, seed {}; SIGINT or SIGTERM ends", robot->drives().size(),
-            uri.display(), o.time_scale, o.seed);
+  if (o.unconfigured) {
+    log->info("{} drive(s) on {} waiting for a node-ID (LSS), physics time x{:g}, seed {}; SIGINT or SIGTERM ends",
+              robot->unconfigured_count(), uri.display(), o.time_scale, o.seed);
+  } else {
+    log->info("{} drive(s) on {}, physics time x{:g}, seed {}; SIGINT or SIGTERM ends", robot->drives().size(),
+              uri.display(), o.time_scale, o.seed);
+  }
 
   g_executor.store(&executor);
   install_signal_handlers();
@@ -350,6 +365,8 @@ int main(int argc, char** argv) {
                  "physics time per wall time, 0.001..1000: axis motion, control cycles and homing run this much "
                  "faster; CAN timing (heartbeats, SDO timeouts, PDO timers) stays real-time")
       ->capture_default_str();
+  app.add_flag("--unconfigured", o.unconfigured,
+               "start the drives without a node-ID: silent until an LSS master (CiA 305) gives each one");
   app.add_flag("--no-truth", o.no_truth,
                "leave out 0x4000 \"Simulation only: axis truth\" (true angle, homing error): the drives then "
                "look like real ones on the bus, and their EDS has no such object");

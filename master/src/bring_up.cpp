@@ -2,6 +2,7 @@
 // homing parameters, NMT start, first TPDOs (master.hpp gives the order).
 
 #include <algorithm>
+#include <array>
 
 #include "cia402/homing_geometry.hpp"
 #include "cia402/objects.hpp"
@@ -254,7 +255,11 @@ std::vector<Step> Master::BringUpRun::configuration(std::uint8_t node, NodeBring
             if (f)
               return next(f);
             std::uint32_t expected = 0;
-            const char* what = sub == od301::k1018_vendor_id ? "vendor-ID" : "product code";
+            static constexpr std::array<const char*, 4> kWhat = {"vendor-ID", "product code", "revision number",
+                                                                 "serial number"};
+            static constexpr std::array<const char*, 4> kKey = {"vendor_id", "product_code", "revision_number",
+                                                                "serial_number"};
+            const char* what = kWhat[sub - od301::k1018_vendor_id];
             const auto it = m.options_.expected_identity.find(node);
             switch (sub) {
               case od301::k1018_vendor_id:
@@ -269,9 +274,13 @@ std::vector<Step> Master::BringUpRun::configuration(std::uint8_t node, NodeBring
                 break;
               case od301::k1018_revision_number:
                 report.identity.revision_number = v;
+                if (it != m.options_.expected_identity.end())
+                  expected = it->second.revision_number;
                 break;
               default:
                 report.identity.serial_number = v;
+                if (it != m.options_.expected_identity.end())
+                  expected = it->second.serial_number;
                 break;
             }
             if (expected != 0 && expected != v) {
@@ -281,8 +290,7 @@ std::vector<Step> Master::BringUpRun::configuration(std::uint8_t node, NodeBring
                               "0x{:08X}",
                               m.axis_label(node), what, sub, v, expected),
                   fmt::format("check which drive has node-ID {}, or correct the axis's {} in {}",
-                              node, sub == od301::k1018_vendor_id ? "vendor_id" : "product_code",
-                              m.robot_.source)});
+                              node, kKey[sub - od301::k1018_vendor_id], m.robot_.source)});
             }
             next(Failure{});
           });

@@ -120,11 +120,13 @@ std::map<std::uint8_t, canopen::od::Identity> expected_identities(
     const cia402::RobotSettings& robot) {
   std::map<std::uint8_t, canopen::od::Identity> out;
   for (const auto& a : robot.axes) {
-    if (!a.vendor_id && !a.product_code)
+    if (!a.vendor_id && !a.product_code && !a.revision_number && !a.serial_number)
       continue;
     canopen::od::Identity id{};
     id.vendor_id = a.vendor_id.value_or(0);  // 0: not checked
     id.product_code = a.product_code.value_or(0);
+    id.revision_number = a.revision_number.value_or(0);
+    id.serial_number = a.serial_number.value_or(0);
     out[a.node] = id;
   }
   return out;

@@ -62,6 +62,7 @@ int run(int argc, char** argv) {
   add_accuracy(app, commands);
   add_trajectory(app, commands);
   add_move(app, commands);
+  add_lss(app, commands);
 
   try {
     app.parse(argc, argv);

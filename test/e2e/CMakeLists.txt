@@ -123,6 +123,14 @@ set_tests_properties("e2e: ds402-master move jogs one axis against ds402-drive-e
   LABELS e2e
   TIMEOUT 200)
 
+# CiA 305: five drives started without a node-ID, found by ds402-master lss scan and homed.
+add_test(NAME "e2e: LSS gives five unconfigured drives their node-IDs, then home-all homes them"
+  COMMAND ${DS402_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/lss_unconfigured.sh $<TARGET_FILE:ds402-master>
+    $<TARGET_FILE:ds402-drive-emulator> ${PROJECT_SOURCE_DIR}/examples/robot.toml)
+set_tests_properties("e2e: LSS gives five unconfigured drives their node-IDs, then home-all homes them" PROPERTIES
+  LABELS e2e
+  TIMEOUT 300)
+
 # A sanitizer build (the asan / tsan presets): the hub's load tests skip there
 # (the scripts say why).
 set(ds402_sanitized "")

@@ -15,6 +15,7 @@ ds402_test(NAME test_master LABEL master
     test_trajectory.cpp
     test_homing_trace.cpp
     test_event_driven.cpp
+    test_lss_configure.cpp
   LIBRARIES master_cli ds402::drive_emulator ${CMAKE_DL_LIBS})
 target_compile_definitions(test_master PRIVATE
   DS402_EXAMPLE_ROBOT_TOML="${PROJECT_SOURCE_DIR}/examples/robot.toml")

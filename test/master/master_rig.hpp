@@ -106,6 +106,8 @@ struct RigOptions {
   std::function<void(cia402::RobotSettings&)> tweak_master;  ///< what the master is told
   master::MasterOptions master{};
   canopen::SimBusOptions bus{};  ///< bit rate and seeded fault injection of the sim: bus
+  /// The drives start without a node-ID (EmulatedRobot::Unconfigured): LSS gives them one.
+  bool unconfigured = false;
 };
 
 struct Rig {
@@ -116,15 +118,20 @@ struct Rig {
     setup = paper_setup();
     if (options.tweak_drives)
       options.tweak_drives(setup);
-    robot = std::make_unique<emulator::EmulatedRobot>(
-        setup, options.emulated, executor,
-        [this](std::uint8_t node) {
-          auto b = std::make_unique<RecordingBus>(bus.attach(fmt::format("node{}", node)), false);
-          drive_buses[node] = b.get();
-          return b;
-        },
-        test_support::null_logger());
-    robot->power_on();
+    const auto attach = [this](std::uint8_t node) {
+      auto b = std::make_unique<RecordingBus>(bus.attach(fmt::format("node{}", node)), false);
+      drive_buses[node] = b.get();
+      return b;
+    };
+    if (options.unconfigured) {
+      robot = std::make_unique<emulator::EmulatedRobot>(emulator::EmulatedRobot::Unconfigured{}, setup,
+                                                        options.emulated, executor, attach,
+                                                        test_support::null_logger());
+    } else {
+      robot = std::make_unique<emulator::EmulatedRobot>(setup, options.emulated, executor, attach,
+                                                        test_support::null_logger());
+      robot->power_on();
+    }
     auto recorder = std::make_unique<RecordingBus>(bus.attach("master"));
     recording = recorder.get();
     master_bus = std::move(recorder);

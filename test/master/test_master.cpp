@@ -358,6 +358,24 @@ TEST_CASE("bring-up: the 0x1018 identity of the configuration is checked, a mism
   CHECK_THAT(report.failure.hint, Catch::Contains("product_code"));
 }
 
+TEST_CASE("bring-up: the serial number of the configuration is checked too (another drive on the node-ID)",
+          "[master][e2e]") {
+  cia402::RobotSettings settings = test_master::paper_setup().settings;
+  REQUIRE(settings.axes[0].serial_number == 1U);  // examples/robot.toml
+  settings.axes[0].serial_number = 77;
+  RigOptions options;
+  options.emulated = {1};
+  options.master.expected_identity = master::expected_identities(settings);
+  CHECK(options.master.expected_identity.at(1).serial_number == 77U);
+  Rig rig(options);
+  const auto report = rig.bring_up({1});
+  REQUIRE(report.failure.kind == FailureKind::WrongDevice);
+  CHECK_THAT(report.failure.message,
+             Catch::Contains("node 1 (x): serial number (0x1018:04) is 0x00000001, the configuration expects "
+                             "0x0000004D"));
+  CHECK_THAT(report.failure.hint, Catch::Contains("serial_number"));
+}
+
 TEST_CASE("statusword bit 15 position referenced: homed in every mode, lost with a reset",
           "[master][e2e][homing][402]") {
   RigOptions options;

@@ -54,6 +54,13 @@ struct AxisSettings {
   /// bring-up (CiA 301 §7.5.2.24); unset: not checked.
   std::optional<std::uint32_t> vendor_id;
   std::optional<std::uint32_t> product_code;
+  /// 0x1018:3 revision number and 0x1018:4 serial number, likewise checked in
+  /// bring-up when set. With all four parts the axis has an LSS address
+  /// (CiA 305): `ds402-master lss` gives the device found with it this
+  /// axis's node-ID. The emulated drive reports what is set here (serial
+  /// number: else its node-ID).
+  std::optional<std::uint32_t> revision_number;
+  std::optional<std::uint32_t> serial_number;
   /// The axis's switches, index and mechanics as configured (cia402/axis_physics.hpp):
   /// the emulator models them, the master takes the nominal switch edges from
   /// them (cia402/homing_geometry.hpp).

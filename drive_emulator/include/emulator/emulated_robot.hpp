@@ -197,6 +197,18 @@ class EmulatedDrive {
 };
 
 /// The drives of several nodes on one executor.
+///
+/// Unconfigured start (CiA 305, `ds402-drive-emulator --unconfigured`): each
+/// drive powers on without a node-ID (0xFF): silent but for its LSS slave,
+/// which answers with the LSS address of the axis it is (0x1018 as the
+/// configuration gives it: vendor-ID, product code, revision, serial number,
+/// the serial the axis's node-ID unless set). When an LSS master has given it
+/// a node-ID and switches it back to waiting, the slave resets communication
+/// (CiA 305): the drive of that axis is built then with the node-ID it was
+/// given, powers on and sends its boot-up; drive(node) finds it from then on.
+/// Its LSS slave stays and answers the inquiries; a second node-ID for a
+/// drive that has one takes effect at the emulator's next start only (it is
+/// logged), since the drive and its state would have to be rebuilt.
 class EmulatedRobot {
  public:
   /// Makes the bus endpoint of one node's drive (e.g. open_bus(uri), or
@@ -210,10 +222,20 @@ class EmulatedRobot {
   EmulatedRobot(const RobotSetup& robot, const std::vector<std::uint8_t>& nodes, canopen::Executor& executor,
                 const BusFactory& make_bus, std::shared_ptr<spdlog::logger> logger,
                 EmulatedDriveOptions options = {});
+  /// The same drives started unconfigured (see above): the LSS slaves are
+  /// listening once the constructor returns; power_on() is not needed.
+  struct Unconfigured {};
+  EmulatedRobot(Unconfigured, const RobotSetup& robot, const std::vector<std::uint8_t>& nodes,
+                canopen::Executor& executor, const BusFactory& make_bus, std::shared_ptr<spdlog::logger> logger,
+                EmulatedDriveOptions options = {});
   ~EmulatedRobot();
 
   /// Powers every drive on, in node order.
   void power_on();
+  /// The drives still waiting for a node-ID (unconfigured start).
+  std::size_t unconfigured_count() const;
+  /// Every bus endpoint: the drives' and the LSS slaves' (for link checks).
+  std::vector<const canopen::Bus*> buses() const;
 
   /// Throws std::out_of_range for a node not emulated.
   EmulatedDrive& drive(std::uint8_t node);
@@ -221,7 +243,15 @@ class EmulatedRobot {
   const std::vector<std::unique_ptr<EmulatedDrive>>& drives() const { return drives_; }
 
  private:
+  class LssPort;
+  void configured(LssPort& port, std::uint8_t node_id);
+
+  canopen::Executor* executor_ = nullptr;
+  BusFactory make_bus_;
+  std::shared_ptr<spdlog::logger> logger_;
+  EmulatedDriveOptions options_;
   std::vector<std::unique_ptr<EmulatedDrive>> drives_;
+  std::vector<std::unique_ptr<LssPort>> lss_ports_;
 };
 
 /// Parses a node set: "1-5", "1,3,5-7", "12". Sorted, without duplicates.

@@ -145,12 +145,13 @@ struct MasterOptions {
   ImageOptions image{};
   /// Re-map a drive's TPDOs whose map differs from the image's (else: a failure).
   bool configure_pdos = true;
-  /// Identities to check in bring-up (vendor-ID and product code; 0 = not checked).
+  /// Identities to check in bring-up (each part of 0x1018; 0 = not checked).
   std::map<std::uint8_t, canopen::od::Identity> expected_identity{};
 };
 
-/// MasterOptions::expected_identity from the axes' vendor_id / product_code
-/// keys (robot_config.hpp); an axis with neither is not in the map.
+/// MasterOptions::expected_identity from the axes' vendor_id, product_code,
+/// revision_number and serial_number keys (robot_config.hpp); an axis with
+/// none of them is not in the map.
 std::map<std::uint8_t, canopen::od::Identity> expected_identities(
     const cia402::RobotSettings& robot);
 
@@ -382,6 +383,7 @@ class Master {
   std::vector<HomingProgress> homing_progress() const;
   std::string describe(const canopen::EmcyMessage& message) const;
   canopen::ServiceDriver& driver() { return driver_; }
+  const std::shared_ptr<spdlog::logger>& logger() const { return logger_; }
   canopen::Executor& executor() { return executor_; }
 
  private:

@@ -30,5 +30,6 @@ void add_nmt(CLI::App& app, std::vector<Command>& out);
 void add_accuracy(CLI::App& app, std::vector<Command>& out);
 void add_trajectory(CLI::App& app, std::vector<Command>& out);
 void add_move(CLI::App& app, std::vector<Command>& out);
+void add_lss(CLI::App& app, std::vector<Command>& out);
 
 }  // namespace ds402_master
