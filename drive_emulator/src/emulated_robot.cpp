@@ -385,9 +385,9 @@ class EmulatedRobot::LssPort {
     });
     slave_.on_node_id_configured([this, logger](std::uint8_t node) {
       if (configured_ && logger) {
-        logger->warn("LSS: serial number {} (node-ID {}) got node-ID {}: it takes effect when the emulator "
-                     "starts again",
-                     setup_.device.identity.serial_number, setup_.settings.node, node);
+        logger->warn("LSS: serial number {} got node-ID {} while it runs as a configured drive: not taken, it "
+                     "keeps its node-ID (this emulator re-addresses a drive only before its first node-ID)",
+                     setup_.device.identity.serial_number, node);
       }
     });
     driver_.add(slave_);

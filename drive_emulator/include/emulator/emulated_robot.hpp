@@ -207,8 +207,8 @@ class EmulatedDrive {
 /// (CiA 305): the drive of that axis is built then with the node-ID it was
 /// given, powers on and sends its boot-up; drive(node) finds it from then on.
 /// Its LSS slave stays and answers the inquiries; a second node-ID for a
-/// drive that has one takes effect at the emulator's next start only (it is
-/// logged), since the drive and its state would have to be rebuilt.
+/// drive that has one is not taken (it is logged): the drive and its state
+/// would have to be rebuilt.
 class EmulatedRobot {
  public:
   /// Makes the bus endpoint of one node's drive (e.g. open_bus(uri), or
