@@ -6,6 +6,11 @@
 // relative to where the axis stands (--relative); a target outside the axis's
 // configured travel is refused before anything moves. The drive is left in
 // Operation enabled, standing at the target.
+//
+// --mode pv --target V --duration S: profile velocity (mode 3): 0x60FF = V
+// (counts/s, or output degrees/s with --deg) for S seconds, then 0 and the
+// drive's ramp (0x6084) to standstill; refused before it starts when the
+// axis would come to rest beyond its travel.
 
 #include <fmt/format.h>
 
@@ -30,7 +35,176 @@ struct MoveArgs {
   std::string mode = "pp";
   std::optional<double> velocity;      ///< counts/s
   std::optional<double> acceleration;  ///< counts/s²
+  std::optional<double> duration_s;    ///< pv: how long at the target velocity
 };
+
+/// The SDO transfer `start` begins, run to its end; nullopt if interrupted.
+template <class Start>
+std::optional<canopen::SdoResult> transfer(Session& s, Start start) {
+  return s.run<canopen::SdoResult>([&](auto done) {
+    start([done](const canopen::SdoResult& r) {
+      canopen::SdoResult copy = r;
+      copy.data = {};
+      done(copy);
+    });
+  });
+}
+
+int sdo_failure(const Context& c, const canopen::SdoResult& r) {
+  master::Failure f{r.timed_out() ? master::FailureKind::MissingNode : master::FailureKind::SdoFailed, r.node,
+                    fmt::format("node {} 0x{:04X}:{:02X}: {}", r.node, r.index, r.sub_index, r.error.message()),
+                    "check that the drive is operational and offers profile velocity (0x6502 bit 2)"};
+  return report_failure(c, f, false);
+}
+
+template <class T>
+std::vector<std::uint8_t> little_endian(T value) {
+  std::vector<std::uint8_t> bytes(sizeof(T));
+  for (std::size_t i = 0; i < sizeof(T); ++i) bytes[i] = static_cast<std::uint8_t>(static_cast<std::uint64_t>(value) >> (8 * i));
+  return bytes;
+}
+
+int cmd_move_pv(const Context& c, const MoveArgs& a, const cia402::AxisSettings& axis) {
+  if (a.relative) {
+    print_error("--relative goes with a position (pp, csp); in pv --target is a velocity");
+    return kExitBadArguments;
+  }
+  if (!a.duration_s || !std::isfinite(*a.duration_s) || *a.duration_s <= 0.0 || *a.duration_s > 3600.0) {
+    print_error("--mode pv runs for --duration S seconds: give 0 < S <= 3600");
+    return kExitBadArguments;
+  }
+  if (a.velocity) {
+    print_error("--mode pv: the velocity is --target; --velocity limits pp and csp moves");
+    return kExitBadArguments;
+  }
+  const double counts_per_deg = axis.counts_per_output_degree();
+  const double v = std::round(a.deg ? a.target * counts_per_deg : a.target);
+  if (std::abs(v) > 0x7FFF'FFFF) {
+    print_error(fmt::format("--target {}: 0x60FF holds at most 2147483647 counts/s", a.target));
+    return kExitBadArguments;
+  }
+  const auto node = axis.node;
+  Session s(c);
+  const auto up = s.run<master::BringUpReport>([&](auto done) { s.master->bring_up({node}, done); });
+  if (!up)
+    return interrupted(c);
+  if (up->failure)
+    return report_failure(c, up->failure, false);
+  const master::DriveImage* image = s.master->image().drive(node);
+  if (image == nullptr || !image->has_position()) {
+    print_error(fmt::format("no position of axis {} has come in a TPDO", axis.name));
+    return kExitMissingNode;
+  }
+  const std::int32_t start = image->position_actual;
+  // The deceleration the stop will use: --acceleration (written), else the drive's 0x6084.
+  double deceleration = a.acceleration.value_or(0.0);
+  if (a.acceleration) {
+    for (const std::uint16_t index : {std::uint16_t{0x6083}, std::uint16_t{0x6084}}) {
+      const auto w = transfer(s, [&](auto cb) {
+        s.master->sdo_write(node, index, 0, little_endian(static_cast<std::uint32_t>(*a.acceleration)), cb);
+      });
+      if (!w) return interrupted(c);
+      if (!*w) return sdo_failure(c, *w);
+    }
+  } else {
+    std::uint32_t read = 0;
+    const auto r = s.run<canopen::SdoResult>([&](auto done) {
+      s.master->sdo_read(node, 0x6084, 0, [&read, done](const canopen::SdoResult& x) {
+        if (x && x.data.size() == 4) read = x.data[0] | x.data[1] << 8 | x.data[2] << 16 | static_cast<std::uint32_t>(x.data[3]) << 24;
+        canopen::SdoResult copy = x;
+        copy.data = {};
+        done(copy);
+      });
+    });
+    if (!r) return interrupted(c);
+    if (!*r) return sdo_failure(c, *r);
+    deceleration = read;
+  }
+  if (deceleration <= 0.0) {
+    print_error(fmt::format("axis {}: 0x6084 profile deceleration is 0; give --acceleration", axis.name));
+    return kExitBadArguments;
+  }
+  // Where it would rest: the run at v, then the ramp down.
+  const double rest = start + v * *a.duration_s + (v < 0 ? -1.0 : 1.0) * v * v / (2.0 * deceleration);
+  const double low = axis.travel_min_deg * counts_per_deg;
+  const double high = axis.travel_max_deg * counts_per_deg;
+  if (rest < low || rest > high) {
+    print_error(fmt::format("{:.0f} counts/s for {} s from {} counts would bring axis {} to rest at {:.0f} counts "
+                            "({:.2f} deg), outside its travel ({} .. {} deg)",
+                            v, *a.duration_s, start, axis.name, rest, rest / counts_per_deg, axis.travel_min_deg,
+                            axis.travel_max_deg));
+    return kExitBadArguments;
+  }
+  // Mode 3 with 0x60FF = 0, Operation enabled, then the velocity.
+  const auto write = [&](std::uint16_t index, std::vector<std::uint8_t> bytes) {
+    return transfer(s, [&](auto cb) { s.master->sdo_write(node, index, 0, bytes, cb); });
+  };
+  for (const auto& [index, bytes] : {std::pair{std::uint16_t{0x60FF}, little_endian(std::int32_t{0})},
+                                     std::pair{std::uint16_t{0x6060}, little_endian(std::int8_t{3})}}) {
+    const auto w = write(index, bytes);
+    if (!w) return interrupted(c);
+    if (!*w) return sdo_failure(c, *w);
+  }
+  const auto enabled = s.run<master::Failure>(
+      [&](auto done) { s.master->drive_to(node, cia402::DriveState::OperationEnabled, done); });
+  if (!enabled) return interrupted(c);
+  if (*enabled) return report_failure(c, *enabled, false);
+  const auto t0 = s.executor.now();
+  if (const auto w = write(0x60FF, little_endian(static_cast<std::int32_t>(v))); !w || !*w) {
+    return w ? sdo_failure(c, *w) : interrupted(c);
+  }
+  double fastest = 0.0;
+  const auto watch = [&](canopen::Duration d) {
+    const auto until = s.executor.now() + d;
+    while (s.executor.now() < until && !g_interrupted.load()) {
+      s.run_for(std::chrono::milliseconds(10));
+      fastest = std::max(fastest, std::abs(static_cast<double>(image->velocity_actual)));
+    }
+  };
+  watch(std::chrono::duration_cast<canopen::Duration>(std::chrono::duration<double>(*a.duration_s)));
+  // Stop: 0x60FF = 0 (also when interrupted: the axis must not run on).
+  const bool interrupted_run = g_interrupted.load();
+  g_interrupted.store(false);
+  const auto stop = write(0x60FF, little_endian(std::int32_t{0}));
+  if (interrupted_run) {
+    g_interrupted.store(true);
+    return interrupted(c);
+  }
+  if (!stop) return interrupted(c);
+  if (!*stop) return sdo_failure(c, *stop);
+  // Standstill: the TPDO's velocity 0 (at most the ramp's time and a second).
+  const auto limit = s.executor.now() + std::chrono::duration_cast<canopen::Duration>(
+                                            std::chrono::duration<double>(std::abs(v) / deceleration + 1.0));
+  while (image->velocity_actual != 0 && s.executor.now() < limit && !g_interrupted.load())
+    s.run_for(std::chrono::milliseconds(10));
+  if (image->velocity_actual != 0) {
+    return report_failure(c,
+                          master::Failure{master::FailureKind::StateTimeout, node,
+                                          fmt::format("axis {} still moves ({} counts/s) after 0x60FF = 0",
+                                                      axis.name, image->velocity_actual),
+                                          "check the drive's 0x6084 and its state"},
+                          false);
+  }
+  const double seconds = std::chrono::duration<double>(s.executor.now() - t0).count();
+  const std::int32_t end = image->position_actual;
+  if (c.json) {
+    put_document(c, json{{"ok", true},
+                         {"mode", "pv"},
+                         {"axis",
+                          {{"axis", axis.name},
+                           {"node", node},
+                           {"start_counts", start},
+                           {"target_velocity", v},
+                           {"fastest_velocity", fastest},
+                           {"position_counts", end},
+                           {"position_deg", axis.degrees_of(end)}}},
+                         {"duration_ms", seconds * 1000.0}});
+  } else {
+    put(fmt::format("{:6} node {:3}  {:.0f} counts/s for {} s (fastest seen {:.0f}): {} -> {} counts ({:.4f} deg)",
+                    axis.name, node, v, *a.duration_s, fastest, start, end, axis.degrees_of(end)));
+  }
+  return kExitOk;
+}
 
 int cmd_move(const Context& c, const MoveArgs& a) {
   const auto node = parse_node(c.robot, a.axis);
@@ -40,8 +214,9 @@ int cmd_move(const Context& c, const MoveArgs& a) {
                             c.robot.source));
     return kExitBadArguments;
   }
-  if (a.mode != "pp" && a.mode != "csp") {
-    print_error(fmt::format("--mode {}: use pp (profile position) or csp (cyclic synchronous position on SYNC)",
+  if (a.mode != "pp" && a.mode != "csp" && a.mode != "pv") {
+    print_error(fmt::format("--mode {}: use pp (profile position), csp (cyclic synchronous position on SYNC) or "
+                            "pv (profile velocity for --duration)",
                             a.mode));
     return kExitBadArguments;
   }
@@ -55,6 +230,11 @@ int cmd_move(const Context& c, const MoveArgs& a) {
                               std::string_view(name) == "--acceleration" ? " squared" : ""));
       return kExitBadArguments;
     }
+  }
+  if (a.mode == "pv") return cmd_move_pv(c, a, *axis);
+  if (a.duration_s) {
+    print_error("--duration goes with --mode pv; a pp or csp move ends at its target");
+    return kExitBadArguments;
   }
   // The travel check is in counts of 0x6064's frame, where the configured travel
   // lies once the axis is homed (before it, the frame is the power-on one).
@@ -144,13 +324,15 @@ void add_move(CLI::App& app, std::vector<Command>& out) {
   move->add_option("axis", a->axis, "axis name or node-ID")->required();
   move->add_option("--target", a->target,
                    "where to: counts of 0x6064's frame (with --deg output degrees; with --relative "
-                   "from where the axis stands)")
+                   "from where the axis stands); pv: the velocity, counts/s (--deg: degrees/s)")
       ->required();
   move->add_flag("--deg", a->deg, "--target is in output degrees");
   move->add_flag("--relative", a->relative, "--target is a distance from the axis's position");
   move->add_option("--mode", a->mode, "pp: profile position (the drive plans); csp: cyclic synchronous "
-                                      "position on a 2 ms SYNC (the master interpolates)")
-      ->type_name("{pp,csp}");
+                                      "position on a 2 ms SYNC (the master interpolates); pv: profile "
+                                      "velocity for --duration")
+      ->type_name("{pp,csp,pv}");
+  move->add_option("--duration", a->duration_s, "pv: seconds at the target velocity, then the ramp to rest");
   move->add_option("--velocity", a->velocity,
                    "speed limit, counts/s (default: the axis's [axis.homing] switch search speed)");
   move->add_option("--acceleration", a->acceleration,
