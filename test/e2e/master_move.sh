@@ -3,8 +3,8 @@
 # of its own. Profile position to an absolute target in output degrees (the
 # drive stands within its position window 0x6067 of it), cyclic synchronous
 # position by a relative distance (exactly there: the master's last set
-# point), profile velocity for a duration (and one that would end beyond the
-# travel, refused), and the refusals: a target beyond the axis's travel (exit 2, before
+# point), profile velocity and cyclic synchronous velocity for a duration (and
+# a run that would end beyond the travel, refused), and the refusals: a target beyond the axis's travel (exit 2, before
 # anything is sent: the drive is not reset), an unknown axis, a mode it does
 # not run.
 #
@@ -47,6 +47,12 @@ m move z --mode pv --target 20000 --duration 0.5 --json > "$work/pv.json" 2> "$w
 json_true '.ok == true and .mode == "pv" and .axis.target_velocity == 20000 and .axis.fastest_velocity >= 19000' \
   "$work/pv.json"
 json_true '(.axis.position_counts - .axis.start_counts - 10000 | fabs) <= 1000' "$work/pv.json"
+# a in cyclic synchronous velocity on the master's SYNC: 30000 counts/s for 0.5 s, the drive
+# reaching and leaving it at its corner acceleration: about 15000 counts on.
+m move a --mode csv --target 30000 --duration 0.5 --json > "$work/csv.json" 2> "$work/csv.err" ||
+  fail "move a --mode csv exited with $?"
+json_true '.ok == true and .mode == "csv" and .axis.fastest_velocity >= 29000' "$work/csv.json"
+json_true '(.axis.position_counts - .axis.start_counts - 15000 | fabs) <= 1000' "$work/csv.json"
 m move z --mode pv --target 500000 --duration 10 > "$work/pv-far.out" 2> "$work/pv-far.err"
 [ $? -eq 2 ] || fail "a pv run that would end beyond the travel did not exit 2"
 grep -q "outside its travel" "$work/pv-far.err" || fail "the pv refusal does not say why"
@@ -65,8 +71,8 @@ resets_after=$(grep -c "local node 3: reset communication" "$work/emulator.err")
 m move q --target 1 --json > "$work/axis.json" 2> "$work/axis.err"
 [ $? -eq 2 ] || fail "an unknown axis did not exit 2"
 json_true '.ok == false and (.error | test("\"q\" is not an axis"))' "$work/axis.json"
-m move x --target 1 --mode csv > "$work/mode.out" 2> "$work/mode.err"
-[ $? -eq 2 ] || fail "--mode csv did not exit 2"
-grep -q -- "--mode csv: use pp" "$work/mode.err" || fail "the mode refusal does not name the modes"
+m move x --target 1 --mode cst > "$work/mode.out" 2> "$work/mode.err"
+[ $? -eq 2 ] || fail "--mode cst did not exit 2"
+grep -q -- "--mode cst: use pp" "$work/mode.err" || fail "the mode refusal does not name the modes"
 
-echo "ok: move in pp (absolute, degrees), csp (relative) and pv (a duration); travel, axis and mode refused with exit 2"
+echo "ok: move in pp (absolute, degrees), csp (relative), pv and csv (a duration); travel, axis and mode refused with exit 2"

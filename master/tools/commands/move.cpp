@@ -10,7 +10,10 @@
 // --mode pv --target V --duration S: profile velocity (mode 3): 0x60FF = V
 // (counts/s, or output degrees/s with --deg) for S seconds, then 0 and the
 // drive's ramp (0x6084) to standstill; refused before it starts when the
-// axis would come to rest beyond its travel.
+// axis would come to rest beyond its travel. --mode csv: the same in cyclic
+// synchronous velocity (mode 9) on the master's SYNC (2 ms, COB-ID 0x080),
+// which the drive takes 0x60FF at; SYNC runs until the axis is at rest (a
+// drive whose SYNC stops while it moves quick-stops).
 
 #include <fmt/format.h>
 
@@ -21,6 +24,7 @@
 #include "arguments.hpp"
 #include "cli/cli11.hpp"
 #include "commands.hpp"
+#include "canopen/sync.hpp"
 #include "master/motion.hpp"
 
 namespace ds402_master {
@@ -64,17 +68,18 @@ std::vector<std::uint8_t> little_endian(T value) {
   return bytes;
 }
 
-int cmd_move_pv(const Context& c, const MoveArgs& a, const cia402::AxisSettings& axis) {
+int cmd_move_velocity(const Context& c, const MoveArgs& a, const cia402::AxisSettings& axis) {
+  const bool cyclic = a.mode == "csv";
   if (a.relative) {
     print_error("--relative goes with a position (pp, csp); in pv --target is a velocity");
     return kExitBadArguments;
   }
   if (!a.duration_s || !std::isfinite(*a.duration_s) || *a.duration_s <= 0.0 || *a.duration_s > 3600.0) {
-    print_error("--mode pv runs for --duration S seconds: give 0 < S <= 3600");
+    print_error(fmt::format("--mode {} runs for --duration S seconds: give 0 < S <= 3600", a.mode));
     return kExitBadArguments;
   }
   if (a.velocity) {
-    print_error("--mode pv: the velocity is --target; --velocity limits pp and csp moves");
+    print_error(fmt::format("--mode {}: the velocity is --target; --velocity limits pp and csp moves", a.mode));
     return kExitBadArguments;
   }
   const double counts_per_deg = axis.counts_per_output_degree();
@@ -124,7 +129,8 @@ int cmd_move_pv(const Context& c, const MoveArgs& a, const cia402::AxisSettings&
     print_error(fmt::format("axis {}: 0x6084 profile deceleration is 0; give --acceleration", axis.name));
     return kExitBadArguments;
   }
-  // Where it would rest: the run at v, then the ramp down.
+  // Where it would rest: the run at v, then the ramp down (csv stops at the
+  // drive's own, steeper, corner acceleration: 0x6084 over-estimates it).
   const double rest = start + v * *a.duration_s + (v < 0 ? -1.0 : 1.0) * v * v / (2.0 * deceleration);
   const double low = axis.travel_min_deg * counts_per_deg;
   const double high = axis.travel_max_deg * counts_per_deg;
@@ -135,12 +141,31 @@ int cmd_move_pv(const Context& c, const MoveArgs& a, const cia402::AxisSettings&
                             axis.travel_max_deg));
     return kExitBadArguments;
   }
-  // Mode 3 with 0x60FF = 0, Operation enabled, then the velocity.
+  // SYNC first in csv: the drive takes 0x60FF at each one.
+  std::unique_ptr<canopen::SyncProducer> sync;
+  if (cyclic) {
+    constexpr std::uint32_t kSyncProducer = 0x4000'0080;  // 0x1005: bit 30 produce, COB-ID 0x080
+    sync = std::make_unique<canopen::SyncProducer>(kSyncProducer, 2000, 0, c.logger);
+    s.master->driver().add(*sync);
+    sync->set_active(true, s.executor.now());
+    s.master->driver().poke();
+  }
+  struct SyncOff {
+    Session& s;
+    std::unique_ptr<canopen::SyncProducer>& sync;
+    ~SyncOff() {
+      if (!sync) return;
+      sync->set_active(false, s.executor.now());
+      s.master->driver().remove(*sync);
+    }
+  } sync_off{s, sync};
+  // The mode with 0x60FF = 0, Operation enabled, then the velocity.
   const auto write = [&](std::uint16_t index, std::vector<std::uint8_t> bytes) {
     return transfer(s, [&](auto cb) { s.master->sdo_write(node, index, 0, bytes, cb); });
   };
+  const std::int8_t mode = cyclic ? 9 : 3;
   for (const auto& [index, bytes] : {std::pair{std::uint16_t{0x60FF}, little_endian(std::int32_t{0})},
-                                     std::pair{std::uint16_t{0x6060}, little_endian(std::int8_t{3})}}) {
+                                     std::pair{std::uint16_t{0x6060}, little_endian(mode)}}) {
     const auto w = write(index, bytes);
     if (!w) return interrupted(c);
     if (!*w) return sdo_failure(c, *w);
@@ -189,7 +214,7 @@ int cmd_move_pv(const Context& c, const MoveArgs& a, const cia402::AxisSettings&
   const std::int32_t end = image->position_actual;
   if (c.json) {
     put_document(c, json{{"ok", true},
-                         {"mode", "pv"},
+                         {"mode", a.mode},
                          {"axis",
                           {{"axis", axis.name},
                            {"node", node},
@@ -200,8 +225,8 @@ int cmd_move_pv(const Context& c, const MoveArgs& a, const cia402::AxisSettings&
                            {"position_deg", axis.degrees_of(end)}}},
                          {"duration_ms", seconds * 1000.0}});
   } else {
-    put(fmt::format("{:6} node {:3}  {:.0f} counts/s for {} s (fastest seen {:.0f}): {} -> {} counts ({:.4f} deg)",
-                    axis.name, node, v, *a.duration_s, fastest, start, end, axis.degrees_of(end)));
+    put(fmt::format("{:6} node {:3}  {} {:.0f} counts/s for {} s (fastest seen {:.0f}): {} -> {} counts ({:.4f} deg)",
+                    axis.name, node, a.mode, v, *a.duration_s, fastest, start, end, axis.degrees_of(end)));
   }
   return kExitOk;
 }
@@ -214,9 +239,9 @@ int cmd_move(const Context& c, const MoveArgs& a) {
                             c.robot.source));
     return kExitBadArguments;
   }
-  if (a.mode != "pp" && a.mode != "csp" && a.mode != "pv") {
-    print_error(fmt::format("--mode {}: use pp (profile position), csp (cyclic synchronous position on SYNC) or "
-                            "pv (profile velocity for --duration)",
+  if (a.mode != "pp" && a.mode != "csp" && a.mode != "pv" && a.mode != "csv") {
+    print_error(fmt::format("--mode {}: use pp (profile position), csp (cyclic synchronous position on SYNC), "
+                            "pv (profile velocity for --duration) or csv (cyclic synchronous velocity on SYNC)",
                             a.mode));
     return kExitBadArguments;
   }
@@ -231,9 +256,9 @@ int cmd_move(const Context& c, const MoveArgs& a) {
       return kExitBadArguments;
     }
   }
-  if (a.mode == "pv") return cmd_move_pv(c, a, *axis);
+  if (a.mode == "pv" || a.mode == "csv") return cmd_move_velocity(c, a, *axis);
   if (a.duration_s) {
-    print_error("--duration goes with --mode pv; a pp or csp move ends at its target");
+    print_error("--duration goes with --mode pv or csv; a pp or csp move ends at its target");
     return kExitBadArguments;
   }
   // The travel check is in counts of 0x6064's frame, where the configured travel
@@ -324,15 +349,15 @@ void add_move(CLI::App& app, std::vector<Command>& out) {
   move->add_option("axis", a->axis, "axis name or node-ID")->required();
   move->add_option("--target", a->target,
                    "where to: counts of 0x6064's frame (with --deg output degrees; with --relative "
-                   "from where the axis stands); pv: the velocity, counts/s (--deg: degrees/s)")
+                   "from where the axis stands); pv, csv: the velocity, counts/s (--deg: degrees/s)")
       ->required();
   move->add_flag("--deg", a->deg, "--target is in output degrees");
   move->add_flag("--relative", a->relative, "--target is a distance from the axis's position");
   move->add_option("--mode", a->mode, "pp: profile position (the drive plans); csp: cyclic synchronous "
                                       "position on a 2 ms SYNC (the master interpolates); pv: profile "
-                                      "velocity for --duration")
-      ->type_name("{pp,csp,pv}");
-  move->add_option("--duration", a->duration_s, "pv: seconds at the target velocity, then the ramp to rest");
+                                      "velocity for --duration; csv: cyclic synchronous velocity on a 2 ms SYNC")
+      ->type_name("{pp,csp,pv,csv}");
+  move->add_option("--duration", a->duration_s, "pv, csv: seconds at the target velocity, then the ramp to rest");
   move->add_option("--velocity", a->velocity,
                    "speed limit, counts/s (default: the axis's [axis.homing] switch search speed)");
   move->add_option("--acceleration", a->acceleration,
