@@ -24,6 +24,7 @@
 #include "arguments.hpp"
 #include "cli/cli11.hpp"
 #include "commands.hpp"
+#include "canopen/od_types.hpp"
 #include "canopen/sync.hpp"
 #include "master/motion.hpp"
 
@@ -61,10 +62,11 @@ int sdo_failure(const Context& c, const canopen::SdoResult& r) {
   return report_failure(c, f, false);
 }
 
-template <class T>
+/// A scalar as an SDO download carries it (canopen::encode: little-endian).
+template <canopen::ScalarValue T>
 std::vector<std::uint8_t> little_endian(T value) {
-  std::vector<std::uint8_t> bytes(sizeof(T));
-  for (std::size_t i = 0; i < sizeof(T); ++i) bytes[i] = static_cast<std::uint8_t>(static_cast<std::uint64_t>(value) >> (8 * i));
+  std::vector<std::uint8_t> bytes(canopen::encoded_size<T>());
+  canopen::encode(value, bytes.data());
   return bytes;
 }
 
@@ -115,7 +117,7 @@ int cmd_move_velocity(const Context& c, const MoveArgs& a, const cia402::AxisSet
     std::uint32_t read = 0;
     const auto r = s.run<canopen::SdoResult>([&](auto done) {
       s.master->sdo_read(node, 0x6084, 0, [&read, done](const canopen::SdoResult& x) {
-        if (x && x.data.size() == 4) read = x.data[0] | x.data[1] << 8 | x.data[2] << 16 | static_cast<std::uint32_t>(x.data[3]) << 24;
+        if (x && x.data.size() == 4) read = canopen::decode<std::uint32_t>(x.data.data());
         canopen::SdoResult copy = x;
         copy.data = {};
         done(copy);
