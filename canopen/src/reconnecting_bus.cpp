@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <sys/epoll.h>
+#include <sys/eventfd.h>
 #include <sys/timerfd.h>
 #include <unistd.h>
 
@@ -42,15 +43,25 @@ ReconnectingBus::ReconnectingBus(Connect connect, Backoff backoff,
     ::close(epoll_fd_);
     throw e;
   }
-  epoll_event ev{};
-  ev.events = EPOLLIN;
-  ev.data.fd = timer_fd_;
+  lost_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (lost_fd_ < 0) {
+    const auto e = errno_error("ReconnectingBus: eventfd");
+    ::close(timer_fd_);
+    ::close(epoll_fd_);
+    throw e;
+  }
   try {
-    if (::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, timer_fd_, &ev) != 0)
-      throw errno_error("ReconnectingBus: epoll_ctl");
+    for (const int fd : {timer_fd_, lost_fd_}) {
+      epoll_event ev{};
+      ev.events = EPOLLIN;
+      ev.data.fd = fd;
+      if (::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, fd, &ev) != 0)
+        throw errno_error("ReconnectingBus: epoll_ctl");
+    }
     adopt(connect_());
   } catch (...) {
     bus_.reset();
+    ::close(lost_fd_);
     ::close(timer_fd_);
     ::close(epoll_fd_);
     throw;
@@ -59,6 +70,7 @@ ReconnectingBus::ReconnectingBus(Connect connect, Backoff backoff,
 
 ReconnectingBus::~ReconnectingBus() {
   bus_.reset();
+  ::close(lost_fd_);
   ::close(timer_fd_);
   ::close(epoll_fd_);
 }
@@ -91,6 +103,8 @@ void ReconnectingBus::lose() {
   (void)::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, bus_->fd(), nullptr);
   bus_.reset();
   lost_at_ = std::chrono::steady_clock::now();
+  const std::uint64_t one = 1;
+  [[maybe_unused]] const auto written = ::write(lost_fd_, &one, sizeof one);
   wait_ = backoff_.first;
   logger_->warn(
       "{}: the bus went away ({}); reconnecting, first attempt in {} ms, then doubling up to {} ms",
@@ -111,6 +125,8 @@ void ReconnectingBus::arm(std::chrono::milliseconds wait) {
 }
 
 void ReconnectingBus::attempt_if_due() {
+  std::uint64_t losses = 0;
+  [[maybe_unused]] const auto taken = ::read(lost_fd_, &losses, sizeof losses);  // EAGAIN: none
   if (!next_attempt_)
     return;
   std::uint64_t expirations = 0;

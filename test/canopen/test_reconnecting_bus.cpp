@@ -164,3 +164,33 @@ TEST_CASE(
   CHECK(ids.back() == 0x702);
   executor.unwatch(bus);
 }
+
+TEST_CASE(
+    "ReconnectingBus on a RealTimeExecutor: a loss found by a send is reported before the reconnect",
+    "[ipc][reconnect]") {
+  // A send that finds the hub gone drops the connection (and its descriptor
+  // from the epoll set) at once; the executor must still hear of it, not only
+  // when the reconnect timer fires after the link is back (a 50 ms outage the
+  // drives of a shared connection never saw, issue 20's hub restart).
+  TempDir dir;
+  const std::string path = dir.path + "/s.sock";
+  auto hub = serve(path);
+  RealTimeExecutor executor;
+  ReconnectingBus bus([path] { return IpcBus::connect(path); }, {500ms, 2s}, test_support::null_logger());
+  std::vector<LinkState> links;
+  executor.watch(
+      bus, [](const RxFrame&) {}, [&](LinkState state) { links.push_back(state); });
+  executor.run_for(20ms);
+  hub.reset();
+  // The send finds the hub gone before the executor has looked at the hang-up.
+  const auto limit = std::chrono::steady_clock::now() + 2s;
+  while (bus.link_state() == LinkState::Up && std::chrono::steady_clock::now() < limit)
+    (void)bus.send(Frame::make(0x181, {1}));
+  REQUIRE(bus.link_state() == LinkState::Down);
+  // Well before the first reconnect attempt (500 ms): the executor reports Down.
+  const auto start = std::chrono::steady_clock::now();
+  while (links.empty() && std::chrono::steady_clock::now() - start < 300ms)
+    executor.run_for(10ms);
+  CHECK(links == std::vector<LinkState>{LinkState::Down});
+  executor.unwatch(bus);
+}

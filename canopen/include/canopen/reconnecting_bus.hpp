@@ -92,6 +92,11 @@ class ReconnectingBus final : public Bus {
   std::shared_ptr<spdlog::logger> logger_;
   int epoll_fd_ = -1;
   int timer_fd_ = -1;
+  // Readable from a loss until the next receive: a loss found by send() makes
+  // fd() readable, so the executor reads this bus and sees its link change
+  // (else it would look only when the reconnect timer fires, after the link
+  // is back, and never report the outage).
+  int lost_fd_ = -1;
   std::unique_ptr<Bus> bus_;
   std::error_code error_;
   std::chrono::milliseconds wait_{0};
