@@ -184,15 +184,22 @@ TEST_CASE("Bring-up 0x06/0x07/0x0F: the statusword read right after each write s
   CHECK(rig.controlword(0x0F) == kSwitchOnDisabled);
 }
 
+namespace {
+// The stop tests' start: profile velocity at 40000 counts/s, 1 s after enabling.
+void run_at_40000(DeviceRig& rig) {
+  select_mode(rig, 3);
+  rig.set(od::k60ff_target_velocity, 0, std::int32_t{40000});
+  rig.enable();
+  rig.run_for(1s);
+}
+}  // namespace
+
 TEST_CASE("Quick stop option codes 0x605A: ramp, state afterwards, transition 16", "[402][device][state]") {
   const auto option = static_cast<std::int16_t>(GENERATE(0, 1, 2, 5, 6));
   INFO("0x605A = " << option);
   DeviceRig rig(free_axis());
   rig.set(od::k605a_quick_stop_option_code, 0, option);
-  select_mode(rig, 3);
-  rig.set(od::k60ff_target_velocity, 0, std::int32_t{40000});
-  rig.enable();
-  rig.run_for(1s);
+  run_at_40000(rig);
   REQUIRE(std::abs(rig.axis.demand().velocity - 40000.0) < 1.0);
   const std::int32_t at_command = rig.position();
 
@@ -239,10 +246,7 @@ TEST_CASE("Shutdown 0x605B and disable operation 0x605C: coast, or the slow-down
   INFO("0x" << std::hex << c.object << " = " << std::dec << option);
   DeviceRig rig(free_axis());
   rig.set(c.object, 0, option);
-  select_mode(rig, 3);
-  rig.set(od::k60ff_target_velocity, 0, std::int32_t{40000});
-  rig.enable();
-  rig.run_for(1s);
+  run_at_40000(rig);
   REQUIRE(std::abs(rig.axis.demand().velocity - 40000.0) < 1.0);
   const std::int32_t at_command = rig.position();
   // The state changes at once; the axis runs out on the ramp the option names.
@@ -259,10 +263,7 @@ TEST_CASE("Halt option code 0x605D: the slow-down or the quick-stop ramp, Operat
   INFO("0x605D = " << option);
   DeviceRig rig(free_axis());
   rig.set(od::k605d_halt_option_code, 0, option);
-  select_mode(rig, 3);
-  rig.set(od::k60ff_target_velocity, 0, std::int32_t{40000});
-  rig.enable();
-  rig.run_for(1s);
+  run_at_40000(rig);
   const std::int32_t at_command = rig.position();
   rig.controlword(0x10F);
   REQUIRE(rig.run_until([&] { return rig.axis.demand().at_rest; }, 2s));
@@ -310,10 +311,7 @@ TEST_CASE("Fault reaction 0x605E: ramp first (Fault reaction active) or coast at
   INFO("0x605E = " << option);
   DeviceRig rig(free_axis());
   rig.set(od::k605e_fault_reaction_option_code, 0, option);
-  select_mode(rig, 3);
-  rig.set(od::k60ff_target_velocity, 0, std::int32_t{40000});
-  rig.enable();
-  rig.run_for(1s);
+  run_at_40000(rig);
   rig.device.raise_fault(0x7305, canopen::ErrorRegister::None, rig.now);  // e.g. an encoder fault
   const std::uint16_t sw = rig.statusword();
   if (option == 0) {
